@@ -1,0 +1,121 @@
+//! Workspace validity: the robot is a disc/ball that must stay inside the bounds and
+//! farther than its radius from every obstacle.
+use serde::{Deserialize, Serialize};
+
+/// An obstacle in workspace coordinates (2-D or 3-D; unused coordinates are zero).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Obstacle {
+    /// An axis-aligned box between two corners.
+    Box { min: [f64; 3], max: [f64; 3] },
+    /// A circle (2-D) or sphere (3-D).
+    Ball { center: [f64; 3], radius: f64 },
+}
+
+impl Obstacle {
+    /// Distance from `p` to the obstacle (zero inside), over the first `dims` coordinates.
+    #[inline]
+    pub fn distance(&self, p: &[f64; 3], dims: usize) -> f64 {
+        match self {
+            Obstacle::Box { min, max } => {
+                let mut s = 0.0;
+                for i in 0..dims {
+                    let d = (min[i] - p[i]).max(p[i] - max[i]).max(0.0);
+                    s += d * d;
+                }
+                s.sqrt()
+            }
+            Obstacle::Ball { center, radius } => {
+                let mut s = 0.0;
+                for i in 0..dims {
+                    s += (p[i] - center[i]).powi(2);
+                }
+                (s.sqrt() - radius).max(0.0)
+            }
+        }
+    }
+}
+
+/// The static world a robot moves in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CollisionWorld {
+    pub dims: usize,
+    pub min: [f64; 3],
+    pub max: [f64; 3],
+    pub robot_radius: f64,
+    pub obstacles: Vec<Obstacle>,
+}
+
+impl CollisionWorld {
+    /// Whether the robot centred at `p` is inside the bounds and clear of every obstacle.
+    #[inline]
+    pub fn position_valid(&self, p: &[f64; 3]) -> bool {
+        for i in 0..self.dims {
+            if p[i] < self.min[i] || p[i] > self.max[i] {
+                return false;
+            }
+        }
+        self.obstacles
+            .iter()
+            .all(|o| o.distance(p, self.dims) > self.robot_radius)
+    }
+
+    /// Why `p` is invalid, or `None` if it is valid (for error messages).
+    pub fn explain(&self, p: &[f64; 3]) -> Option<String> {
+        for i in 0..self.dims {
+            if p[i] < self.min[i] || p[i] > self.max[i] {
+                return Some(format!(
+                    "coordinate {i} = {} is outside the bounds [{}, {}]",
+                    p[i], self.min[i], self.max[i]
+                ));
+            }
+        }
+        self.obstacles.iter().enumerate().find_map(|(k, o)| {
+            let d = o.distance(p, self.dims);
+            (d <= self.robot_radius).then(|| {
+                format!(
+                    "the robot (radius {}) collides with obstacle {k} (clearance {d:.4})",
+                    self.robot_radius
+                )
+            })
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn box_and_ball_distances() {
+        let b = Obstacle::Box {
+            min: [0.0, 0.0, 0.0],
+            max: [1.0, 1.0, 0.0],
+        };
+        assert_eq!(b.distance(&[0.5, 0.5, 0.0], 2), 0.0);
+        assert!((b.distance(&[2.0, 0.5, 0.0], 2) - 1.0).abs() < 1e-12);
+        assert!((b.distance(&[2.0, 2.0, 0.0], 2) - 2f64.sqrt()).abs() < 1e-12);
+        let c = Obstacle::Ball {
+            center: [0.0, 0.0, 1.0],
+            radius: 0.5,
+        };
+        assert!((c.distance(&[0.0, 0.0, 2.0], 3) - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn radius_and_bounds_make_positions_invalid() {
+        let w = CollisionWorld {
+            dims: 2,
+            min: [-1.0, -1.0, 0.0],
+            max: [1.0, 1.0, 0.0],
+            robot_radius: 0.1,
+            obstacles: vec![Obstacle::Ball {
+                center: [0.5, 0.0, 0.0],
+                radius: 0.2,
+            }],
+        };
+        assert!(w.position_valid(&[0.0, 0.0, 0.0]));
+        assert!(!w.position_valid(&[0.25, 0.0, 0.0]));
+        assert!(!w.position_valid(&[1.5, 0.0, 0.0]));
+        assert!(w.explain(&[0.25, 0.0, 0.0]).unwrap().contains("obstacle 0"));
+    }
+}

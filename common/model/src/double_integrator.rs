@@ -1,0 +1,147 @@
+//! The 6-D double integrator: p, v ∈ R³, control a ∈ R³, exact update.
+use crate::system::{Control, Jacobian, State, System};
+use rand::Rng;
+
+/// p' = p + v·t + ½·a·t², v' = v + a·t. Velocity bounds are a validity condition, checked
+/// along every edge, not a saturation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DoubleIntegrator {
+    pub velocity: [f64; 2],
+    pub acceleration: [f64; 2],
+    pub position_weight: f64,
+    pub velocity_weight: f64,
+}
+
+impl System<6, 3> for DoubleIntegrator {
+    fn name(&self) -> &'static str {
+        "double_integrator"
+    }
+
+    #[inline]
+    fn propagate(&self, x: &State<6>, u: &Control<3>, dt: f64) -> State<6> {
+        let mut e = *x;
+        for i in 0..3 {
+            e[i] = x[i] + x[i + 3] * dt + 0.5 * u[i] * dt * dt;
+            e[i + 3] = x[i + 3] + u[i] * dt;
+        }
+        e
+    }
+
+    fn jacobian_u(&self, _x: &State<6>, _u: &Control<3>, dt: f64) -> Jacobian<6, 3> {
+        let mut j = Jacobian::<6, 3>::zeros();
+        for i in 0..3 {
+            j[(i, i)] = 0.5 * dt * dt;
+            j[(i + 3, i)] = dt;
+        }
+        j
+    }
+
+    fn jacobian_x(&self, _x: &State<6>, _u: &Control<3>, dt: f64) -> Jacobian<6, 6> {
+        let mut j = Jacobian::<6, 6>::identity();
+        for i in 0..3 {
+            j[(i, i + 3)] = dt;
+        }
+        j
+    }
+
+    fn control_lower(&self) -> Control<3> {
+        Control::<3>::repeat(self.acceleration[0])
+    }
+
+    fn control_upper(&self) -> Control<3> {
+        Control::<3>::repeat(self.acceleration[1])
+    }
+
+    #[inline]
+    fn distance(&self, a: &State<6>, b: &State<6>) -> f64 {
+        let d = a - b;
+        let dp = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        let dv = (d[3] * d[3] + d[4] * d[4] + d[5] * d[5]).sqrt();
+        self.position_weight * dp + self.velocity_weight * dv
+    }
+
+    fn position_weight(&self) -> f64 {
+        self.position_weight
+    }
+
+    #[inline]
+    fn position(&self, x: &State<6>) -> [f64; 3] {
+        [x[0], x[1], x[2]]
+    }
+
+    fn workspace_dims(&self) -> usize {
+        3
+    }
+
+    #[inline]
+    fn intrinsically_valid(&self, x: &State<6>) -> bool {
+        (3..6).all(|i| x[i] >= self.velocity[0] && x[i] <= self.velocity[1])
+    }
+
+    fn sample_state<R: Rng + ?Sized>(&self, rng: &mut R, lo: &[f64; 3], hi: &[f64; 3]) -> State<6> {
+        State::<6>::from_fn(|i, _| {
+            if i < 3 {
+                rng.random_range(lo[i]..hi[i])
+            } else {
+                rng.random_range(self.velocity[0]..self.velocity[1])
+            }
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng;
+    use crate::system::testing::*;
+    use approx::assert_relative_eq;
+
+    fn di() -> DoubleIntegrator {
+        DoubleIntegrator {
+            velocity: [-0.5, 0.5],
+            acceleration: [-0.2, 0.2],
+            position_weight: 1.0,
+            velocity_weight: 1.0,
+        }
+    }
+
+    #[test]
+    fn exact_update_composes() {
+        // Holding a for t1 then t2 equals holding it for t1 + t2.
+        let d = di();
+        let x = State::<6>::from_column_slice(&[0.1, -0.2, 0.3, 0.05, -0.1, 0.2]);
+        let u = Control::<3>::new(0.1, -0.2, 0.05);
+        let two = d.propagate(&d.propagate(&x, &u, 0.4), &u, 0.6);
+        assert_relative_eq!(two, d.propagate(&x, &u, 1.0), epsilon = 1e-12);
+    }
+
+    #[test]
+    fn jacobians_match_finite_differences_on_random_inputs() {
+        let d = di();
+        let mut r = rng::stream(3, 0);
+        for _ in 0..200 {
+            let x = d.sample_state(&mut r, &[-3.0; 3], &[3.0; 3]);
+            let u = d.sample_control(&mut r);
+            let dt = rand::Rng::random_range(&mut r, 0.1..2.0);
+            assert_relative_eq!(
+                d.jacobian_u(&x, &u, dt),
+                finite_difference_u(&d, &x, &u, dt),
+                epsilon = 1e-6
+            );
+            assert_relative_eq!(
+                d.jacobian_x(&x, &u, dt),
+                finite_difference_x(&d, &x, &u, dt),
+                epsilon = 1e-6
+            );
+        }
+    }
+
+    #[test]
+    fn velocity_bound_is_validity() {
+        let d = di();
+        let mut x = State::<6>::zeros();
+        assert!(d.intrinsically_valid(&x));
+        x[4] = 0.51;
+        assert!(!d.intrinsically_valid(&x));
+    }
+}

@@ -1,0 +1,247 @@
+//! From a file's schema form to a checked [`Scene`].
+use super::format::{RawObstacle, RawScene};
+use super::{Scene, SceneError, SstParams, SystemSpec};
+use crate::car::KinematicCar;
+use crate::collision::{CollisionWorld, Obstacle};
+use crate::double_integrator::DoubleIntegrator;
+use crate::system::System;
+use std::path::Path;
+
+struct Checker<'a> {
+    file: &'a Path,
+}
+
+impl Checker<'_> {
+    fn err(&self, field: impl Into<String>, reason: impl Into<String>) -> SceneError {
+        SceneError::new(self.file, field, reason)
+    }
+
+    fn finite(&self, field: &str, v: f64) -> Result<f64, SceneError> {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(self.err(field, format!("must be a finite number, got {v}")))
+        }
+    }
+
+    fn positive(&self, field: &str, v: f64) -> Result<f64, SceneError> {
+        if self.finite(field, v)? > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(field, format!("must be positive, got {v}")))
+        }
+    }
+
+    fn non_negative(&self, field: &str, v: f64) -> Result<f64, SceneError> {
+        if self.finite(field, v)? >= 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(field, format!("must not be negative, got {v}")))
+        }
+    }
+
+    fn range(&self, field: &str, r: Option<[f64; 2]>) -> Result<[f64; 2], SceneError> {
+        let r = r.ok_or_else(|| self.err(field, "missing"))?;
+        self.finite(field, r[0])?;
+        self.finite(field, r[1])?;
+        if r[0] > r[1] {
+            return Err(self.err(
+                field,
+                format!("lower bound {} is above upper bound {}", r[0], r[1]),
+            ));
+        }
+        Ok(r)
+    }
+
+    fn vector(&self, field: &str, v: &[f64], dim: usize) -> Result<[f64; 3], SceneError> {
+        if v.len() != dim {
+            return Err(self.err(field, format!("expected {dim} numbers, got {}", v.len())));
+        }
+        let mut out = [0.0; 3];
+        for (i, x) in v.iter().enumerate() {
+            out[i] = self.finite(&format!("{field}[{i}]"), *x)?;
+        }
+        Ok(out)
+    }
+
+    fn weight(&self, field: &str, w: Option<f64>) -> Result<f64, SceneError> {
+        self.positive(field, w.ok_or_else(|| self.err(field, "missing"))?)
+    }
+
+    fn sigma(&self, field: &str, s: Option<f64>) -> Result<f64, SceneError> {
+        self.non_negative(field, s.unwrap_or(0.0))
+    }
+}
+
+pub(crate) fn validate(raw: RawScene, file: &Path) -> Result<Scene, SceneError> {
+    let c = Checker { file };
+    let d = &raw.dynamics;
+    let (system, noise_sigma) = match raw.system.as_str() {
+        "kinematic_car" => {
+            let car = KinematicCar {
+                wheelbase: c.positive(
+                    "dynamics.wheelbase",
+                    d.wheelbase
+                        .ok_or_else(|| c.err("dynamics.wheelbase", "missing"))?,
+                )?,
+                speed: c.range("dynamics.speed", d.speed)?,
+                steering: c.range("dynamics.steering", d.steering)?,
+                position_weight: c
+                    .positive("metric.position_weight", raw.metric.position_weight)?,
+                angle_weight: c.weight("metric.angle_weight", raw.metric.angle_weight)?,
+            };
+            if car.steering[0].abs() >= std::f64::consts::FRAC_PI_2
+                || car.steering[1].abs() >= std::f64::consts::FRAC_PI_2
+            {
+                return Err(c.err(
+                    "dynamics.steering",
+                    "steering angles must lie strictly within ±π/2",
+                ));
+            }
+            let p = c.sigma("noise.position_sigma", raw.noise.position_sigma)?;
+            let a = c.sigma("noise.angle_sigma", raw.noise.angle_sigma)?;
+            (SystemSpec::KinematicCar(car), vec![p, p, a])
+        }
+        "double_integrator" => {
+            let di = DoubleIntegrator {
+                velocity: c.range("dynamics.velocity", d.velocity)?,
+                acceleration: c.range("dynamics.acceleration", d.acceleration)?,
+                position_weight: c
+                    .positive("metric.position_weight", raw.metric.position_weight)?,
+                velocity_weight: c.weight("metric.velocity_weight", raw.metric.velocity_weight)?,
+            };
+            let v = c.sigma("noise.velocity_sigma", raw.noise.velocity_sigma)?;
+            (
+                SystemSpec::DoubleIntegrator(di),
+                vec![0.0, 0.0, 0.0, v, v, v],
+            )
+        }
+        other => {
+            return Err(c.err(
+                "system",
+                format!(
+                    "unknown system `{other}`: expected `kinematic_car` or `double_integrator`"
+                ),
+            ))
+        }
+    };
+    let (dims, state_dim) = match &system {
+        SystemSpec::KinematicCar(_) => (2, 3),
+        SystemSpec::DoubleIntegrator(_) => (3, 6),
+    };
+
+    let min = c.vector("bounds.min", &raw.bounds.min, dims)?;
+    let max = c.vector("bounds.max", &raw.bounds.max, dims)?;
+    if let Some(i) = (0..dims).find(|&i| min[i] >= max[i]) {
+        return Err(c.err(
+            "bounds",
+            format!("min[{i}] = {} must be below max[{i}] = {}", min[i], max[i]),
+        ));
+    }
+    let robot_radius = c.non_negative("robot_radius", raw.robot_radius)?;
+    let mut obstacles = Vec::with_capacity(raw.obstacles.len());
+    for (k, o) in raw.obstacles.iter().enumerate() {
+        obstacles.push(match o {
+            RawObstacle::Box { min, max } => {
+                let lo = c.vector(&format!("obstacles[{k}].box.min"), min, dims)?;
+                let hi = c.vector(&format!("obstacles[{k}].box.max"), max, dims)?;
+                if let Some(i) = (0..dims).find(|&i| lo[i] > hi[i]) {
+                    return Err(c.err(
+                        format!("obstacles[{k}].box"),
+                        format!("min[{i}] is above max[{i}]"),
+                    ));
+                }
+                Obstacle::Box { min: lo, max: hi }
+            }
+            RawObstacle::Circle { center, radius } => Obstacle::Ball {
+                center: c.vector(&format!("obstacles[{k}].circle.center"), center, dims)?,
+                radius: c.non_negative(&format!("obstacles[{k}].circle.radius"), *radius)?,
+            },
+        });
+    }
+    let world = CollisionWorld {
+        dims,
+        min,
+        max,
+        robot_radius,
+        obstacles,
+    };
+
+    for (field, v) in [("start", &raw.start), ("goal.state", &raw.goal.state)] {
+        if v.len() != state_dim {
+            return Err(c.err(
+                field,
+                format!(
+                    "a {} state has {state_dim} components, got {}",
+                    raw.system,
+                    v.len()
+                ),
+            ));
+        }
+        for (i, x) in v.iter().enumerate() {
+            c.finite(&format!("{field}[{i}]"), *x)?;
+        }
+    }
+    let goal_radius = c.positive("goal.radius", raw.goal.radius)?;
+    let control_duration = c.positive("control_duration", raw.control_duration)?;
+    let collision_step = c.positive("collision_step", raw.collision_step)?;
+    if collision_step > control_duration {
+        return Err(c.err(
+            "collision_step",
+            format!("{collision_step} is longer than control_duration {control_duration}"),
+        ));
+    }
+    let sst = SstParams {
+        selection_radius: c.positive("sst.selection_radius", raw.sst.selection_radius)?,
+        pruning_radius: c.positive("sst.pruning_radius", raw.sst.pruning_radius)?,
+        goal_bias: c.non_negative("sst.goal_bias", raw.sst.goal_bias)?,
+    };
+    if sst.goal_bias > 1.0 {
+        return Err(c.err(
+            "sst.goal_bias",
+            format!("is a probability, got {}", sst.goal_bias),
+        ));
+    }
+
+    let scene = Scene {
+        name: raw.name.clone(),
+        source: file.to_path_buf(),
+        system,
+        world,
+        start: raw.start.clone(),
+        goal: raw.goal.state.clone(),
+        goal_radius,
+        control_duration,
+        collision_step,
+        sst,
+        noise_sigma,
+        raw,
+    };
+    check_endpoints(&scene, &c)?;
+    Ok(scene)
+}
+
+/// Start and goal must be valid states; the goal region must not be empty of valid states
+/// (its centre is checked, as a planner samples it for the goal bias).
+fn check_endpoints(scene: &Scene, c: &Checker) -> Result<(), SceneError> {
+    fn check<const NX: usize, const NU: usize, S: System<NX, NU>>(
+        s: &S,
+        scene: &Scene,
+        c: &Checker,
+    ) -> Result<(), SceneError> {
+        for (field, v) in [("start", &scene.start), ("goal.state", &scene.goal)] {
+            let x = crate::system::State::<NX>::from_column_slice(v);
+            if !s.intrinsically_valid(&x) {
+                return Err(c.err(field, "violates the system's state bounds (e.g. velocity)"));
+            }
+            if let Some(why) = scene.world.explain(&s.position(&x)) {
+                return Err(c.err(field, format!("is not a valid state: {why}")));
+            }
+        }
+        Ok(())
+    }
+    match &scene.system {
+        SystemSpec::KinematicCar(s) => check(s, scene, c),
+        SystemSpec::DoubleIntegrator(s) => check(s, scene, c),
+    }
+}

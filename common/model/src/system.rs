@@ -1,0 +1,133 @@
+//! The one trait every robot model implements.
+use nalgebra::{SMatrix, SVector};
+use rand::Rng;
+
+/// A state vector of dimension `NX`.
+pub type State<const NX: usize> = SVector<f64, NX>;
+/// A control vector of dimension `NU`.
+pub type Control<const NU: usize> = SVector<f64, NU>;
+/// A Jacobian of an `R`-vector with respect to a `C`-vector.
+pub type Jacobian<const R: usize, const C: usize> = SMatrix<f64, R, C>;
+
+/// A kinodynamic system: the nominal transition Γ(x, u, Δt) of one constant control held
+/// for Δt, its Jacobians, the control bounds, the state metric and state sampling.
+///
+/// Dimensions are const generics so that a 3-D car and a 6-D integrator share planner and
+/// optimiser code without boxing in the hot loops.
+pub trait System<const NX: usize, const NU: usize>:
+    Clone + Send + Sync + std::fmt::Debug + 'static
+{
+    /// A short name for logs and outputs (`kinematic_car`, `double_integrator`).
+    fn name(&self) -> &'static str;
+
+    /// Γ(x, u, dt): the state reached from `x` holding `u` for `dt` seconds.
+    /// `dt` may be any fraction of an edge: partial propagation is how edges are
+    /// interpolated for collision checks, exactly, for the closed-form models.
+    fn propagate(&self, x: &State<NX>, u: &Control<NU>, dt: f64) -> State<NX>;
+
+    /// ∂Γ/∂u at (x, u, dt).
+    fn jacobian_u(&self, x: &State<NX>, u: &Control<NU>, dt: f64) -> Jacobian<NX, NU>;
+
+    /// ∂Γ/∂x at (x, u, dt).
+    fn jacobian_x(&self, x: &State<NX>, u: &Control<NU>, dt: f64) -> Jacobian<NX, NX>;
+
+    /// Lower control bounds, component by component.
+    fn control_lower(&self) -> Control<NU>;
+
+    /// Upper control bounds, component by component.
+    fn control_upper(&self) -> Control<NU>;
+
+    /// The state metric (used for costs, neighbours and the goal region).
+    fn distance(&self, a: &State<NX>, b: &State<NX>) -> f64;
+
+    /// A lower bound on [`System::distance`] per unit of workspace distance between the
+    /// positions of two states: `distance(a, b) >= position_weight() * |pos(a) - pos(b)|`.
+    /// Neighbour indices over positions rely on it.
+    fn position_weight(&self) -> f64;
+
+    /// The workspace position of a state (z = 0 for planar systems).
+    fn position(&self, x: &State<NX>) -> [f64; 3];
+
+    /// Number of workspace dimensions (2 for planar, 3 for spatial systems).
+    fn workspace_dims(&self) -> usize;
+
+    /// Validity that belongs to the system rather than the scene, such as velocity bounds.
+    fn intrinsically_valid(&self, _x: &State<NX>) -> bool {
+        true
+    }
+
+    /// A uniformly sampled state whose position lies in the box [`lo`, `hi`].
+    fn sample_state<R: Rng + ?Sized>(&self, rng: &mut R, lo: &[f64; 3], hi: &[f64; 3])
+        -> State<NX>;
+
+    /// Brings a state into canonical form (angles wrapped).
+    fn normalize(&self, x: State<NX>) -> State<NX> {
+        x
+    }
+
+    /// `a - b` component by component, angles as shortest signed differences.
+    fn difference(&self, a: &State<NX>, b: &State<NX>) -> State<NX> {
+        a - b
+    }
+
+    /// Clamps a control into its bounds.
+    fn clamp_control(&self, u: &Control<NU>) -> Control<NU> {
+        u.sup(&self.control_lower()).inf(&self.control_upper())
+    }
+
+    /// A control drawn uniformly from the bounds.
+    fn sample_control<R: Rng + ?Sized>(&self, rng: &mut R) -> Control<NU> {
+        let (lo, hi) = (self.control_lower(), self.control_upper());
+        Control::<NU>::from_fn(|i, _| {
+            if hi[i] > lo[i] {
+                rng.random_range(lo[i]..=hi[i])
+            } else {
+                lo[i]
+            }
+        })
+    }
+}
+
+/// Shared checks for implementations: Jacobians against central finite differences.
+#[cfg(test)]
+pub(crate) mod testing {
+    use super::*;
+
+    pub fn finite_difference_u<const NX: usize, const NU: usize, S: System<NX, NU>>(
+        s: &S,
+        x: &State<NX>,
+        u: &Control<NU>,
+        dt: f64,
+    ) -> Jacobian<NX, NU> {
+        let h = 1e-6;
+        let mut j = Jacobian::<NX, NU>::zeros();
+        for c in 0..NU {
+            let mut up = *u;
+            let mut um = *u;
+            up[c] += h;
+            um[c] -= h;
+            let d = s.difference(&s.propagate(x, &up, dt), &s.propagate(x, &um, dt)) / (2.0 * h);
+            j.set_column(c, &d);
+        }
+        j
+    }
+
+    pub fn finite_difference_x<const NX: usize, const NU: usize, S: System<NX, NU>>(
+        s: &S,
+        x: &State<NX>,
+        u: &Control<NU>,
+        dt: f64,
+    ) -> Jacobian<NX, NX> {
+        let h = 1e-6;
+        let mut j = Jacobian::<NX, NX>::zeros();
+        for c in 0..NX {
+            let mut xp = *x;
+            let mut xm = *x;
+            xp[c] += h;
+            xm[c] -= h;
+            let d = s.difference(&s.propagate(&xp, u, dt), &s.propagate(&xm, u, dt)) / (2.0 * h);
+            j.set_column(c, &d);
+        }
+        j
+    }
+}
