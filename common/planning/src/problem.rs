@@ -1,0 +1,91 @@
+//! A planning problem: the system, the world, start and goal, and how edges are checked.
+use aura_model::{CollisionWorld, Control, Scene, SstParams, State, System};
+
+/// Everything a planner needs to know about the task, independent of the planner.
+#[derive(Debug, Clone)]
+pub struct Problem<const NX: usize, const NU: usize, S: System<NX, NU>> {
+    pub system: S,
+    pub world: CollisionWorld,
+    pub start: State<NX>,
+    pub goal: State<NX>,
+    pub goal_radius: f64,
+    /// Every edge holds one control for exactly this long.
+    pub control_duration: f64,
+    /// Validity is checked every this many seconds along an edge and at its end.
+    pub collision_step: f64,
+    /// Probability of sampling the goal state instead of a uniform state.
+    pub goal_bias: f64,
+    pub sst: SstParams,
+}
+
+impl<const NX: usize, const NU: usize, S: System<NX, NU>> Problem<NX, NU, S> {
+    /// The problem a scene describes, for `system` (the scene's own system).
+    pub fn from_scene(system: &S, scene: &Scene) -> Self {
+        Problem {
+            system: system.clone(),
+            world: scene.world.clone(),
+            start: scene.start_state::<NX>(),
+            goal: scene.goal_state::<NX>(),
+            goal_radius: scene.goal_radius,
+            control_duration: scene.control_duration,
+            collision_step: scene.collision_step,
+            goal_bias: scene.sst.goal_bias,
+            sst: scene.sst,
+        }
+    }
+
+    /// The same problem from another start state (a restart plan).
+    pub fn with_start(&self, start: State<NX>) -> Self {
+        Problem { start, ..self.clone() }
+    }
+
+    /// Whether a single state is valid.
+    #[inline]
+    pub fn state_valid(&self, x: &State<NX>) -> bool {
+        self.system.intrinsically_valid(x) && self.world.position_valid(&self.system.position(x))
+    }
+
+    /// The end state of holding `u` from `x` for one control duration, or `None` if any
+    /// checked point along the edge is invalid.
+    #[inline]
+    pub fn propagate_valid(&self, x: &State<NX>, u: &Control<NU>) -> Option<State<NX>> {
+        self.propagate_valid_for(x, u, self.control_duration)
+    }
+
+    /// As [`Problem::propagate_valid`] for an edge of `duration` seconds.
+    pub fn propagate_valid_for(&self, x: &State<NX>, u: &Control<NU>, duration: f64) -> Option<State<NX>> {
+        let steps = (duration / self.collision_step - 1e-9).ceil().max(1.0) as usize;
+        for k in 1..steps {
+            let t = duration * k as f64 / steps as f64;
+            if !self.state_valid(&self.system.propagate(x, u, t)) {
+                return None;
+            }
+        }
+        let end = self.system.propagate(x, u, duration);
+        self.state_valid(&end).then_some(end)
+    }
+
+    /// Metric distance to the goal state.
+    #[inline]
+    pub fn goal_distance(&self, x: &State<NX>) -> f64 {
+        self.system.distance(x, &self.goal)
+    }
+
+    /// Whether `x` lies in the goal region.
+    #[inline]
+    pub fn in_goal(&self, x: &State<NX>) -> bool {
+        self.goal_distance(x) <= self.goal_radius
+    }
+
+    /// Workspace bounds as 3-vectors (unused coordinates zero).
+    pub fn bounds(&self) -> (&[f64; 3], &[f64; 3]) {
+        (&self.world.min, &self.world.max)
+    }
+
+    /// A lower bound on the cost from `x` to the goal region (for pruning): the metric
+    /// distance to the goal minus the region's radius.
+    #[inline]
+    pub fn cost_to_go_lower_bound(&self, x: &State<NX>) -> f64 {
+        (self.goal_distance(x) - self.goal_radius).max(0.0)
+    }
+}
