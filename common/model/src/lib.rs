@@ -16,5 +16,5 @@ pub mod system;
 pub use car::KinematicCar;
 pub use collision::{CollisionWorld, Obstacle};
 pub use double_integrator::DoubleIntegrator;
-pub use scene::{Scene, SceneError, SystemSpec, SystemVisitor};
+pub use scene::{Scene, SceneError, SstParams, SystemSpec, SystemVisitor};
 pub use system::{Control, Jacobian, State, System};

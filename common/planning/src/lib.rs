@@ -7,15 +7,22 @@
 
 pub mod ao_est;
 pub mod ao_rrt;
+mod core;
 pub mod grid;
 pub mod planner;
 pub mod problem;
+mod prune;
+pub mod record;
+mod search;
 pub mod sst;
 pub mod tree;
 
 #[cfg(test)]
 mod conformance;
 
-pub use planner::{build, AnytimePlanner, Budget, Improvement, PlannerKind, PlannerSettings, Progress, RerootError, Solution};
+pub use planner::{
+    build, AnytimePlanner, Budget, Improvement, PlannerKind, PlannerSettings, Progress,
+    RerootError, Solution,
+};
 pub use problem::Problem;
 pub use tree::{Node, NodeId, Tree};

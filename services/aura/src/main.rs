@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 mod plan;
+mod plan_svg;
 
 /// AURA: asymptotically optimal, uncertainty-robust replanning for kinodynamic robots.
 #[derive(Debug, Parser)]

@@ -1,0 +1,229 @@
+//! The conformance suite every planner passes on both shipped scenes (OMPL PlannerTest
+//! style): it solves within an iteration budget, its best cost never increases, the same
+//! seed gives the same tree and path, re-rooting keeps only descendants with consistent
+//! costs and the search continues to the goal, and clear() forgets everything.
+use crate::planner::{build, AnytimePlanner, Budget, PlannerKind, PlannerSettings};
+use crate::problem::Problem;
+use aura_model::{Scene, System, SystemVisitor};
+use std::path::PathBuf;
+
+fn scene(name: &str) -> Scene {
+    Scene::load(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../config/scenes/{name}.toml")),
+    )
+    .unwrap()
+}
+
+/// Iterations within which every planner must find a first solution.
+const SOLVE_BUDGET: u64 = 60_000;
+
+fn planner<const NX: usize, const NU: usize, S: System<NX, NU>>(
+    kind: PlannerKind,
+    system: &S,
+    scene: &Scene,
+    settings: PlannerSettings,
+) -> Box<dyn AnytimePlanner<NX, NU, S>> {
+    build(kind, Problem::from_scene(system, scene), settings)
+}
+
+/// Runs `budget` iterations in slices until solved, checking monotone costs on the way.
+fn solve<const NX: usize, const NU: usize, S: System<NX, NU>>(
+    p: &mut dyn AnytimePlanner<NX, NU, S>,
+    budget: u64,
+) -> bool {
+    let mut last = f64::INFINITY;
+    let mut done = 0;
+    while done < budget {
+        p.run(Budget::iterations(2_000));
+        done += 2_000;
+        let c = p.best().map_or(f64::INFINITY, |b| b.cost);
+        assert!(c <= last, "{}: best cost rose from {last} to {c}", p.kind());
+        last = c;
+        if c.is_finite() {
+            return true;
+        }
+    }
+    false
+}
+
+/// Checks that every node descends from the root and that costs equal a recomputation.
+fn check_tree<const NX: usize, const NU: usize, S: System<NX, NU>>(
+    p: &dyn AnytimePlanner<NX, NU, S>,
+) {
+    let t = p.tree();
+    let sys = &p.problem().system;
+    assert_eq!(t.node(t.root()).parent, None);
+    assert_eq!(t.cost(t.root()), 0.0);
+    for id in t.ids() {
+        assert!(
+            t.descends_from(id, t.root()),
+            "{}: node {id} is not below the root",
+            p.kind()
+        );
+        if let Some(parent) = t.node(id).parent {
+            let expect = t.cost(parent) + sys.distance(t.state(parent), t.state(id));
+            assert!(
+                (t.cost(id) - expect).abs() < 1e-9,
+                "{}: cost of {id} is {} not {expect}",
+                p.kind(),
+                t.cost(id)
+            );
+            // The stored control really drives the parent to the child.
+            let end = sys.propagate(
+                t.state(parent),
+                &t.node(id).control,
+                p.problem().control_duration,
+            );
+            assert!(sys.distance(&end, t.state(id)) < 1e-9);
+        }
+    }
+}
+
+struct Suite(PlannerKind);
+
+impl SystemVisitor for Suite {
+    type Output = ();
+    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, sys: &S, scene: &Scene) {
+        let kind = self.0;
+        let settings = PlannerSettings {
+            seed: 5,
+            ..Default::default()
+        };
+
+        // Solves, with monotone costs, and the solution is a valid path.
+        let mut p = planner(kind, sys, scene, settings);
+        assert!(
+            solve(p.as_mut(), SOLVE_BUDGET),
+            "{kind} found no solution on {} in {SOLVE_BUDGET} iterations",
+            scene.name
+        );
+        let best = p.best().unwrap();
+        let problem = p.problem().clone();
+        assert!(problem.in_goal(best.states.last().unwrap()));
+        for (i, u) in best.controls.iter().enumerate() {
+            let end = problem
+                .propagate_valid(&best.states[i], u)
+                .expect("every edge of the solution is valid");
+            assert!(sys.distance(&end, &best.states[i + 1]) < 1e-9);
+        }
+        let j: f64 = best
+            .states
+            .windows(2)
+            .map(|w| sys.distance(&w[0], &w[1]))
+            .sum();
+        assert!((j - best.cost).abs() < 1e-9);
+        let pi = p.solutions(5);
+        assert_eq!(pi[0].cost, best.cost);
+        assert!(pi.windows(2).all(|w| w[0].cost <= w[1].cost));
+        check_tree(p.as_ref());
+
+        // Determinism: the same seed gives the same tree and path.
+        let mut q = planner(kind, sys, scene, settings);
+        q.run(Budget::iterations(p.iterations()));
+        assert_eq!(q.tree().len(), p.tree().len());
+        assert_eq!(q.best(), p.best());
+        let states = |a: &dyn AnytimePlanner<NX, NU, S>| {
+            a.tree()
+                .ids()
+                .map(|i| *a.tree().state(i))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(states(q.as_ref()), states(p.as_ref()));
+
+        // Re-rooting at the second state of the best path, then continuing.
+        let next = best.nodes[1];
+        let before_cost = best.cost;
+        let edge = sys.distance(&best.states[0], &best.states[1]);
+        p.reroot(next).unwrap();
+        check_tree(p.as_ref());
+        assert_eq!(p.tree().state(p.tree().root()), &best.states[1]);
+        let after = p
+            .best()
+            .expect("the rest of the best path survives re-rooting");
+        assert!((after.cost - (before_cost - edge)).abs() < 1e-9);
+        p.run(Budget::iterations(5_000));
+        check_tree(p.as_ref());
+        let cont = p.best().expect("the search continues from the new root");
+        assert!(cont.cost <= after.cost + 1e-12);
+        assert_eq!(cont.states[0], best.states[1]);
+
+        // Re-rooting repeatedly along the plan, as the replanner does every cycle.
+        for _ in 0..3 {
+            let Some(b) = p.best() else { break };
+            if b.nodes.len() < 2 {
+                break;
+            }
+            p.reroot(b.nodes[1]).unwrap();
+            p.run(Budget::iterations(1_000));
+            check_tree(p.as_ref());
+        }
+
+        // clear() forgets everything.
+        p.clear();
+        assert_eq!(p.tree().len(), 1);
+        assert!(p.best().is_none() && p.solutions(3).is_empty() && p.improvements().is_empty());
+        assert_eq!(p.iterations(), 0);
+        assert_eq!(p.tree().state(0), &scene.start_state::<NX>());
+    }
+}
+
+fn run_suite(kind: PlannerKind) {
+    for name in ["car_two_routes", "di_boxes"] {
+        let s = scene(name);
+        s.visit(Suite(kind));
+    }
+}
+
+#[test]
+fn sst_conforms() {
+    run_suite(PlannerKind::Sst);
+}
+
+#[test]
+fn ao_rrt_conforms() {
+    run_suite(PlannerKind::AoRrt);
+}
+
+#[test]
+fn ao_est_conforms() {
+    run_suite(PlannerKind::AoEst);
+}
+
+/// Batched proposal gives the same tree whether it runs on one thread or many.
+#[test]
+fn parallel_batches_do_not_depend_on_threads() {
+    let s = scene("car_two_routes");
+    struct Check;
+    impl SystemVisitor for Check {
+        type Output = ();
+        fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(
+            self,
+            sys: &S,
+            scene: &Scene,
+        ) {
+            for kind in PlannerKind::ALL {
+                let serial = PlannerSettings {
+                    seed: 9,
+                    batch: 64,
+                    parallel: false,
+                    ..Default::default()
+                };
+                let mut a = planner(kind, sys, scene, serial);
+                let mut b = planner(
+                    kind,
+                    sys,
+                    scene,
+                    PlannerSettings {
+                        parallel: true,
+                        ..serial
+                    },
+                );
+                a.run(Budget::iterations(20_000));
+                b.run(Budget::iterations(20_000));
+                assert_eq!(a.tree().len(), b.tree().len(), "{kind}");
+                assert_eq!(a.best(), b.best(), "{kind}");
+            }
+        }
+    }
+    s.visit(Check);
+}

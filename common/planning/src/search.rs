@@ -1,0 +1,247 @@
+//! What every planner shares: the tree, the goal nodes and best solution, the iteration
+//! count, and the batched expansion driver (serial or parallel, deterministic either way).
+use crate::planner::{Budget, Improvement, PlannerSettings, Progress, Solution};
+use crate::problem::Problem;
+use crate::tree::{NodeId, Tree};
+use aura_model::rng::{self, Rng};
+use aura_model::{Control, State, System};
+use rand::Rng as _;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// The tree, its goal nodes and the best solution.
+#[derive(Debug, Clone)]
+pub struct Search<const NX: usize, const NU: usize, S: System<NX, NU>> {
+    pub problem: Problem<NX, NU, S>,
+    pub settings: PlannerSettings,
+    pub tree: Tree<NX, NU>,
+    pub iterations: u64,
+    pub improvements: Vec<Improvement>,
+    /// Live nodes inside the goal region.
+    pub goal_nodes: Vec<NodeId>,
+    /// The cheapest of `goal_nodes`.
+    pub best: Option<NodeId>,
+    /// The start state of the original problem (what `clear` returns to).
+    original_start: State<NX>,
+}
+
+impl<const NX: usize, const NU: usize, S: System<NX, NU>> Search<NX, NU, S> {
+    pub fn new(problem: Problem<NX, NU, S>, settings: PlannerSettings) -> Self {
+        let tree = Tree::new(problem.start);
+        let original_start = problem.start;
+        let mut s = Search {
+            problem,
+            settings,
+            tree,
+            iterations: 0,
+            improvements: Vec::new(),
+            goal_nodes: Vec::new(),
+            best: None,
+            original_start,
+        };
+        s.note_new_node(0);
+        s
+    }
+
+    /// Back to a single root at `start`, no solutions, iteration count zero.
+    pub fn restart(&mut self, start: State<NX>) {
+        self.problem.start = start;
+        self.tree = Tree::new(start);
+        self.iterations = 0;
+        self.improvements.clear();
+        self.goal_nodes.clear();
+        self.best = None;
+        self.note_new_node(0);
+    }
+
+    pub fn clear(&mut self) {
+        self.restart(self.original_start);
+    }
+
+    /// The best cost, infinite without a solution.
+    pub fn best_cost(&self) -> f64 {
+        self.best.map_or(f64::INFINITY, |b| self.tree.cost(b))
+    }
+
+    /// A random target: the goal state with probability `goal_bias`, else a uniform state.
+    pub fn sample_target(&self, rng: &mut Rng) -> State<NX> {
+        if rng.random::<f64>() < self.problem.goal_bias {
+            self.problem.goal
+        } else {
+            let (lo, hi) = self.problem.bounds();
+            self.problem.system.sample_state(rng, lo, hi)
+        }
+    }
+
+    /// Edge cost: the metric distance between consecutive states.
+    #[inline]
+    pub fn edge_cost(&self, a: &State<NX>, b: &State<NX>) -> f64 {
+        self.problem.system.distance(a, b)
+    }
+
+    /// Call after adding a node: records it if it reaches the goal. Returns whether the
+    /// best solution improved.
+    pub fn note_new_node(&mut self, id: NodeId) -> bool {
+        if !self.problem.in_goal(self.tree.state(id)) {
+            return false;
+        }
+        self.goal_nodes.push(id);
+        if self.tree.cost(id) < self.best_cost() {
+            self.best = Some(id);
+            self.improvements.push(Improvement {
+                iteration: self.iterations,
+                at: Instant::now(),
+                cost: self.tree.cost(id),
+            });
+            return true;
+        }
+        false
+    }
+
+    /// Call before a node is removed from the tree.
+    pub fn forget_node(&mut self, id: NodeId) {
+        if let Some(at) = self.goal_nodes.iter().position(|&g| g == id) {
+            self.goal_nodes.remove(at);
+            if self.best == Some(id) {
+                self.best = self.cheapest_goal();
+            }
+        }
+    }
+
+    fn cheapest_goal(&self) -> Option<NodeId> {
+        self.goal_nodes
+            .iter()
+            .copied()
+            .min_by(|&a, &b| self.tree.cost(a).total_cmp(&self.tree.cost(b)))
+    }
+
+    /// After the tree was re-rooted: remaps goal nodes and picks the best again.
+    pub fn remap(&mut self, map: &[Option<NodeId>]) {
+        self.goal_nodes = self
+            .goal_nodes
+            .iter()
+            .filter_map(|&g| map[g as usize])
+            .collect();
+        self.best = self.cheapest_goal();
+        self.problem.start = *self.tree.state(self.tree.root());
+    }
+
+    /// The path from the root to `goal`.
+    pub fn solution(&self, goal: NodeId) -> Solution<NX, NU> {
+        let nodes = self.tree.path_to(goal);
+        let states = nodes.iter().map(|&n| *self.tree.state(n)).collect();
+        let controls: Vec<Control<NU>> = nodes[1..]
+            .iter()
+            .map(|&n| self.tree.node(n).control)
+            .collect();
+        Solution {
+            cost: self.tree.cost(goal),
+            nodes,
+            states,
+            controls,
+        }
+    }
+
+    pub fn solutions(&self, k: usize) -> Vec<Solution<NX, NU>> {
+        let mut goals = self.goal_nodes.clone();
+        goals.sort_by(|&a, &b| {
+            self.tree
+                .cost(a)
+                .total_cmp(&self.tree.cost(b))
+                .then(a.cmp(&b))
+        });
+        goals
+            .into_iter()
+            .take(k)
+            .map(|g| self.solution(g))
+            .collect()
+    }
+}
+
+/// A new edge proposed from the tree as it was at the start of a batch.
+#[derive(Debug, Clone)]
+pub struct Proposal<const NX: usize, const NU: usize> {
+    pub parent: NodeId,
+    pub parent_generation: u32,
+    pub state: State<NX>,
+    pub control: Control<NU>,
+}
+
+/// One planner's expansion step, split into a read-only proposal (selection, propagation,
+/// validity: the expensive part, run in parallel) and an in-order application.
+pub trait Expand<const NX: usize, const NU: usize, S: System<NX, NU>>: Sync {
+    fn search(&self) -> &Search<NX, NU, S>;
+    fn search_mut(&mut self) -> &mut Search<NX, NU, S>;
+    /// Selects a node and propagates a random control from it; `None` if the edge is invalid.
+    fn propose(&self, rng: &mut Rng) -> Option<Proposal<NX, NU>>;
+    /// Inserts the proposal if the planner's acceptance rule allows it.
+    fn apply(&mut self, p: Proposal<NX, NU>);
+}
+
+/// The random stream of one iteration: a function of the seed and the iteration index
+/// only, so results never depend on thread count or scheduling.
+#[inline]
+fn iteration_rng(seed: u64, iteration: u64) -> Rng {
+    rng::stream(seed, iteration)
+}
+
+/// Runs iterations in batches until the budget is spent.
+pub(crate) fn run<const NX: usize, const NU: usize, S: System<NX, NU>, E: Expand<NX, NU, S>>(
+    e: &mut E,
+    budget: Budget,
+) -> Progress {
+    let before = e.search().best_cost();
+    let start_iterations = e.search().iterations;
+    let batch = e.search().settings.batch.max(1) as u64;
+    loop {
+        let done = e.search().iterations - start_iterations;
+        let mut n = batch;
+        if let Some(limit) = budget.iterations {
+            if done >= limit {
+                break;
+            }
+            n = n.min(limit - done);
+        }
+        if budget.deadline.is_some_and(|d| Instant::now() >= d) {
+            break;
+        }
+        let (seed, base, parallel) = {
+            let s = e.search();
+            (s.settings.seed, s.iterations, s.settings.parallel)
+        };
+        if n == 1 {
+            let p = e.propose(&mut iteration_rng(seed, base));
+            e.search_mut().iterations += 1;
+            if let Some(p) = p {
+                e.apply(p);
+            }
+            continue;
+        }
+        let proposals: Vec<Option<Proposal<NX, NU>>> = if parallel {
+            let shared = &*e;
+            (0..n)
+                .into_par_iter()
+                .map(|k| shared.propose(&mut iteration_rng(seed, base + k)))
+                .collect()
+        } else {
+            (0..n)
+                .map(|k| e.propose(&mut iteration_rng(seed, base + k)))
+                .collect()
+        };
+        for (k, p) in proposals.into_iter().enumerate() {
+            // Improvements are stamped with the iteration that produced them.
+            e.search_mut().iterations = base + k as u64 + 1;
+            if let Some(p) = p {
+                e.apply(p);
+            }
+        }
+    }
+    let after = e.search().best_cost();
+    if after < before {
+        Progress::Improved
+    } else if after.is_finite() {
+        Progress::Unchanged
+    } else {
+        Progress::NoSolution
+    }
+}

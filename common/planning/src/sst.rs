@@ -1,0 +1,238 @@
+//! SST, as published by Li, Littlefield & Bekris (IJRR 2016).
+//!
+//! Best-near selection among active nodes, Monte-Carlo propagation, a witness set of
+//! radius δ_s whose representative is the cheapest node seen in its region. A replaced
+//! representative becomes inactive and dead leaves are removed in a cascade (OMPL's
+//! control::SST never deactivates, so its pruning never runs).
+use crate::core::PlannerCore;
+use crate::grid::Grid;
+use crate::planner::{PlannerKind, PlannerSettings};
+use crate::problem::Problem;
+use crate::search::{Expand, Proposal, Search};
+use crate::tree::{NodeId, Tree};
+use aura_model::rng::Rng;
+use aura_model::{State, System};
+
+/// A witness: a point of the state space and the cheapest node in its δ_s-ball.
+#[derive(Debug, Clone)]
+struct Witness<const NX: usize> {
+    state: State<NX>,
+    rep: Option<NodeId>,
+}
+
+/// The SST planner.
+#[derive(Debug, Clone)]
+pub struct Sst<const NX: usize, const NU: usize, S: System<NX, NU>> {
+    search: Search<NX, NU, S>,
+    /// Active nodes (selection candidates), bucketed by position.
+    active: Grid,
+    /// Per tree slot: whether the node is active.
+    is_active: Vec<bool>,
+    witnesses: Vec<Witness<NX>>,
+    witness_grid: Grid,
+}
+
+impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
+    pub fn new(problem: Problem<NX, NU, S>, settings: PlannerSettings) -> Self {
+        let pw = problem.system.position_weight();
+        let (dims, lo, hi) = (problem.world.dims, problem.world.min, problem.world.max);
+        let active = Grid::new(dims, lo, hi, problem.sst.selection_radius / pw);
+        let witness_grid = Grid::new(dims, lo, hi, problem.sst.pruning_radius / pw);
+        let mut sst = Sst {
+            search: Search::new(problem, settings),
+            active,
+            is_active: Vec::new(),
+            witnesses: Vec::new(),
+            witness_grid,
+        };
+        sst.reset_indices();
+        sst
+    }
+
+    fn system(&self) -> &S {
+        &self.search.problem.system
+    }
+
+    fn tree(&self) -> &Tree<NX, NU> {
+        &self.search.tree
+    }
+
+    /// Fresh indices for a tree holding only its root, which becomes the first witness.
+    fn reset_indices(&mut self) {
+        self.active.clear();
+        self.witness_grid.clear();
+        self.witnesses.clear();
+        self.is_active.clear();
+        let root = self.tree().root();
+        let state = *self.tree().state(root);
+        self.activate(root);
+        self.add_witness(state, Some(root));
+    }
+
+    fn activate(&mut self, id: NodeId) {
+        let p = self.system().position(self.tree().state(id));
+        if self.is_active.len() <= id as usize {
+            self.is_active.resize(id as usize + 1, false);
+        }
+        self.is_active[id as usize] = true;
+        self.active.insert(id, &p);
+    }
+
+    fn deactivate(&mut self, id: NodeId) {
+        let p = self.system().position(self.tree().state(id));
+        self.is_active[id as usize] = false;
+        self.active.remove(id, &p);
+    }
+
+    fn add_witness(&mut self, state: State<NX>, rep: Option<NodeId>) -> usize {
+        let p = self.system().position(&state);
+        let w = self.witnesses.len();
+        self.witnesses.push(Witness { state, rep });
+        self.witness_grid.insert(w as u32, &p);
+        w
+    }
+
+    /// BestNear: the cheapest active node within δ_BN of `target`, else the nearest one.
+    fn best_near(&self, target: &State<NX>) -> NodeId {
+        let sys = self.system();
+        let radius = self.search.problem.sst.selection_radius;
+        let p = sys.position(target);
+        let tree = self.tree();
+        let mut best: Option<(NodeId, f64)> = None;
+        self.active
+            .for_each_near(&p, radius / sys.position_weight(), |id| {
+                if sys.distance(tree.state(id), target) <= radius {
+                    let c = tree.cost(id);
+                    if best.is_none_or(|(_, bc)| c < bc) {
+                        best = Some((id, c));
+                    }
+                }
+            });
+        match best {
+            Some((id, _)) => id,
+            None => {
+                self.active
+                    .nearest(&p, sys.position_weight(), |id| {
+                        sys.distance(tree.state(id), target)
+                    })
+                    .expect("the root is always active")
+                    .0
+            }
+        }
+    }
+
+    /// The witness nearest to `x` within δ_s, if any.
+    fn near_witness(&self, x: &State<NX>) -> Option<usize> {
+        let sys = self.system();
+        let radius = self.search.problem.sst.pruning_radius;
+        let mut best: Option<(usize, f64)> = None;
+        self.witness_grid
+            .for_each_near(&sys.position(x), radius / sys.position_weight(), |w| {
+                let d = sys.distance(&self.witnesses[w as usize].state, x);
+                if d <= radius && best.is_none_or(|(_, bd)| d < bd) {
+                    best = Some((w as usize, d));
+                }
+            });
+        best.map(|(w, _)| w)
+    }
+
+    /// Removes inactive leaves upwards from `id`, never the root or the best goal node.
+    fn prune_dead_branch(&mut self, mut id: NodeId) {
+        loop {
+            let n = self.tree().node(id);
+            let removable = n.alive
+                && n.children.is_empty()
+                && n.parent.is_some()
+                && !self.is_active[id as usize]
+                && self.search.best != Some(id);
+            if !removable {
+                return;
+            }
+            self.search.forget_node(id);
+            id = self.search.tree.remove_leaf(id);
+        }
+    }
+}
+
+impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for Sst<NX, NU, S> {
+    fn search(&self) -> &Search<NX, NU, S> {
+        &self.search
+    }
+
+    fn search_mut(&mut self) -> &mut Search<NX, NU, S> {
+        &mut self.search
+    }
+
+    fn propose(&self, rng: &mut Rng) -> Option<Proposal<NX, NU>> {
+        let target = self.search.sample_target(rng);
+        let parent = self.best_near(&target);
+        let control = self.system().sample_control(rng);
+        let from = self.tree().state(parent);
+        let state = self.search.problem.propagate_valid(from, &control)?;
+        Some(Proposal {
+            parent,
+            parent_generation: self.tree().node(parent).generation,
+            state,
+            control,
+        })
+    }
+
+    fn apply(&mut self, p: Proposal<NX, NU>) {
+        if !self.tree().is_current(p.parent, p.parent_generation) {
+            return; // its parent was pruned earlier in this batch
+        }
+        let edge = self.search.edge_cost(self.tree().state(p.parent), &p.state);
+        let cost = self.tree().cost(p.parent) + edge;
+        // IsNodeLocallyBest: a new witness region, or cheaper than its representative.
+        let w = match self.near_witness(&p.state) {
+            Some(w) => w,
+            None => self.add_witness(p.state, None),
+        };
+        let old = self.witnesses[w].rep;
+        if old.is_some_and(|r| cost >= self.tree().cost(r)) {
+            return;
+        }
+        let id = self.search.tree.add(p.parent, p.state, p.control, edge);
+        self.activate(id);
+        self.witnesses[w].rep = Some(id);
+        let previous_best = self.search.best;
+        self.search.note_new_node(id);
+        if let Some(r) = old {
+            self.deactivate(r);
+            self.prune_dead_branch(r);
+        }
+        // A superseded best goal node was protected from pruning; release it.
+        if let Some(b) = previous_best.filter(|&b| self.search.best != Some(b)) {
+            if self.tree().contains(b) && !self.is_active[b as usize] {
+                self.prune_dead_branch(b);
+            }
+        }
+    }
+}
+
+impl<const NX: usize, const NU: usize, S: System<NX, NU>> PlannerCore<NX, NU, S>
+    for Sst<NX, NU, S>
+{
+    const KIND: PlannerKind = PlannerKind::Sst;
+
+    fn after_reroot(&mut self, map: &[Option<NodeId>]) {
+        // Rebuild the active index once, from the surviving nodes' flags.
+        let old_active = std::mem::take(&mut self.is_active);
+        self.active.clear();
+        self.is_active = vec![false; self.tree().slots()];
+        for (old, new) in map.iter().enumerate() {
+            if let Some(new) = *new {
+                if old_active.get(old).copied().unwrap_or(false) || new == self.tree().root() {
+                    self.activate(new);
+                }
+            }
+        }
+        for w in &mut self.witnesses {
+            w.rep = w.rep.and_then(|r| map[r as usize]);
+        }
+    }
+
+    fn after_restart(&mut self) {
+        self.reset_indices();
+    }
+}
