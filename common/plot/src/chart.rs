@@ -1,0 +1,273 @@
+//! A line chart with a legend: the figure most experiments need.
+use crate::canvas::{Canvas, Rect};
+use crate::style::{Anchor, Style, TextStyle, PALETTE};
+use crate::ticks::{format_tick, log_ticks, nice_ticks};
+
+/// How an axis maps values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scale {
+    Linear,
+    /// Base-10 logarithmic; non-positive values are left out.
+    Log10,
+}
+
+impl Scale {
+    fn map(self, v: f64) -> f64 {
+        match self {
+            Scale::Linear => v,
+            Scale::Log10 if v > 0.0 => v.log10(),
+            Scale::Log10 => f64::NAN,
+        }
+    }
+}
+
+/// One named line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    pub name: String,
+    pub points: Vec<(f64, f64)>,
+    /// Defaults to the palette colour of the series' position.
+    pub color: Option<String>,
+    pub markers: bool,
+    pub dash: Option<String>,
+}
+
+impl Series {
+    pub fn new(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Series {
+            name: name.into(),
+            points,
+            color: None,
+            markers: true,
+            dash: None,
+        }
+    }
+
+    pub fn with_color(mut self, color: &str) -> Self {
+        self.color = Some(color.into());
+        self
+    }
+
+    pub fn dashed(mut self, pattern: &str) -> Self {
+        self.dash = Some(pattern.into());
+        self
+    }
+
+    pub fn without_markers(mut self) -> Self {
+        self.markers = false;
+        self
+    }
+}
+
+/// A titled chart of several series, a legend on the right.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LineChart {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub x_scale: Scale,
+    pub y_scale: Scale,
+    /// On a linear y axis, start it at zero whatever the data.
+    pub y_from_zero: bool,
+    pub series: Vec<Series>,
+    /// Horizontal reference lines (value, label), drawn dashed.
+    pub references: Vec<(f64, String)>,
+}
+
+impl LineChart {
+    pub fn new(
+        title: impl Into<String>,
+        x_label: impl Into<String>,
+        y_label: impl Into<String>,
+    ) -> Self {
+        LineChart {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            x_scale: Scale::Linear,
+            y_scale: Scale::Linear,
+            y_from_zero: true,
+            series: Vec::new(),
+            references: Vec::new(),
+        }
+    }
+
+    pub fn with_series(mut self, s: Series) -> Self {
+        self.series.push(s);
+        self
+    }
+
+    pub fn with_reference(mut self, y: f64, label: impl Into<String>) -> Self {
+        self.references.push((y, label.into()));
+        self
+    }
+
+    pub fn log_log(mut self) -> Self {
+        self.x_scale = Scale::Log10;
+        self.y_scale = Scale::Log10;
+        self
+    }
+
+    /// The chart as an SVG document of `width` × `height` pixels.
+    pub fn to_svg(&self, width: f64, height: f64) -> String {
+        let (xs, ys) = (self.x_scale, self.y_scale);
+        let mapped: Vec<Vec<(f64, f64)>> = self
+            .series
+            .iter()
+            .map(|s| {
+                s.points
+                    .iter()
+                    .map(|&(x, y)| (xs.map(x), ys.map(y)))
+                    .collect()
+            })
+            .collect();
+        let refs: Vec<f64> = self.references.iter().map(|r| ys.map(r.0)).collect();
+        let mut all: Vec<(f64, f64)> = mapped.iter().flatten().copied().collect();
+        if let Some(&(x, _)) = all.first() {
+            all.extend(refs.iter().map(|&y| (x, y)));
+        }
+        if self.y_from_zero && ys == Scale::Linear {
+            if let Some(&(x, _)) = all.first() {
+                all.push((x, 0.0));
+            }
+        }
+        let mut world = Rect::around(all).unwrap_or(Rect::new(0.0, 0.0, 1.0, 1.0));
+        let pad_y = 0.05 * world.height();
+        world.y1 += pad_y;
+        if !(self.y_from_zero && ys == Scale::Linear && world.y0 == 0.0) {
+            world.y0 -= pad_y;
+        }
+        let pad_x = 0.02 * world.width();
+        world.x0 -= pad_x;
+        world.x1 += pad_x;
+
+        let mut c = Canvas::new(width, height);
+        let area = Rect::new(80.0, 40.0, width - 190.0, height - 60.0);
+        c.set_view(world, area);
+        let xt = ticks(xs, world.x0, world.x1);
+        let yt = ticks(ys, world.y0, world.y1);
+        c.axes(&xt, &yt, &self.x_label, &self.y_label);
+        c.text_px(
+            (0.5 * (area.x0 + area.x1), 24.0),
+            &self.title,
+            &TextStyle::sized(15.0).anchored(Anchor::Middle).bold(),
+        );
+
+        for (i, (y, (_, label))) in refs.iter().zip(&self.references).enumerate() {
+            if !y.is_finite() {
+                continue;
+            }
+            let style = Style::stroke("#888", 1.2).dashed("6 4");
+            c.line((world.x0, *y), (world.x1, *y), &style);
+            let p = c.px(world.x1, *y);
+            c.text_px(
+                (p.0 - 4.0, p.1 - 4.0 - 12.0 * i as f64),
+                label,
+                &TextStyle::sized(11.0).anchored(Anchor::End),
+            );
+        }
+        for (i, (s, pts)) in self.series.iter().zip(&mapped).enumerate() {
+            let color = s
+                .color
+                .clone()
+                .unwrap_or_else(|| PALETTE[i % PALETTE.len()].to_string());
+            let mut style = Style::stroke(&color, 2.0);
+            style.dash = s.dash.clone();
+            c.polyline(pts, &style);
+            if s.markers {
+                for &(x, y) in pts.iter().filter(|(x, y)| x.is_finite() && y.is_finite()) {
+                    c.dot((x, y), 3.0, &Style::fill(&color));
+                }
+            }
+            // Legend entry.
+            let y = area.y0 + 14.0 + 20.0 * i as f64;
+            let x = area.x1 + 14.0;
+            let mut entry = Style::stroke(&color, 2.5);
+            entry.dash = s.dash.clone();
+            let (wx0, wy) = invert(&c, x, y);
+            let (wx1, _) = invert(&c, x + 24.0, y);
+            c.line((wx0, wy), (wx1, wy), &entry);
+            c.text_px((x + 30.0, y + 4.0), &s.name, &TextStyle::sized(12.0));
+        }
+        c.finish()
+    }
+}
+
+/// The world point under a pixel (for drawing the legend with world-coordinate calls).
+fn invert(c: &Canvas, px: f64, py: f64) -> (f64, f64) {
+    let (world, area) = c.view();
+    let (sx, sy) = c.scale();
+    (
+        world.x0 + (px - area.x0) / sx,
+        world.y0 + (area.y1 - py) / sy,
+    )
+}
+
+/// Tick positions in mapped units with labels in data units.
+fn ticks(scale: Scale, lo: f64, hi: f64) -> Vec<(f64, String)> {
+    match scale {
+        Scale::Linear => {
+            let t = nice_ticks(lo, hi, 6);
+            let step = if t.len() > 1 {
+                t[1] - t[0]
+            } else {
+                (hi - lo).abs()
+            };
+            t.into_iter().map(|v| (v, format_tick(v, step))).collect()
+        }
+        Scale::Log10 => log_ticks(10f64.powf(lo), 10f64.powf(hi))
+            .into_iter()
+            .map(|v| (v.log10(), format_tick(v, v)))
+            .collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn chart_has_title_legend_lines_and_reference() {
+        let svg = LineChart::new("Error per step", "step", "error")
+            .with_series(Series::new(
+                "AURA",
+                vec![(1.0, 0.01), (2.0, 0.015), (3.0, 0.02)],
+            ))
+            .with_series(
+                Series::new("open loop", vec![(1.0, 0.02), (2.0, 0.05), (3.0, 0.09)]).dashed("5 3"),
+            )
+            .with_reference(0.05, "paper")
+            .to_svg(640.0, 400.0);
+        assert!(svg.contains(">Error per step</text>"));
+        assert!(svg.contains(">AURA</text>") && svg.contains(">open loop</text>"));
+        assert_eq!(svg.matches("<polyline").count(), 2);
+        assert!(svg.contains(">paper</text>"));
+        assert!(svg.contains(r#"stroke-dasharray="5 3""#));
+        // Identical input, identical bytes.
+        let again = LineChart::new("Error per step", "step", "error")
+            .with_series(Series::new(
+                "AURA",
+                vec![(1.0, 0.01), (2.0, 0.015), (3.0, 0.02)],
+            ))
+            .with_series(
+                Series::new("open loop", vec![(1.0, 0.02), (2.0, 0.05), (3.0, 0.09)]).dashed("5 3"),
+            )
+            .with_reference(0.05, "paper")
+            .to_svg(640.0, 400.0);
+        assert_eq!(svg, again);
+    }
+
+    #[test]
+    fn log_axes_label_data_values() {
+        let svg = LineChart::new("t", "b", "ms")
+            .log_log()
+            .with_series(Series::new(
+                "1 thread",
+                vec![(1000.0, 2.0), (40000.0, 80.0), (0.0, 1.0)],
+            ))
+            .to_svg(640.0, 400.0);
+        assert!(svg.contains(">1000</text>") && svg.contains(">10000</text>"));
+        assert!(svg.contains(">10</text>"));
+        assert!(!svg.contains("NaN"));
+    }
+}
