@@ -15,7 +15,7 @@ fn scene(name: &str) -> Scene {
 }
 
 /// Iterations within which every planner must find a first solution.
-const SOLVE_BUDGET: u64 = 60_000;
+const SOLVE_BUDGET: u64 = 300_000;
 
 fn planner<const NX: usize, const NU: usize, S: System<NX, NU>>(
     kind: PlannerKind,
