@@ -1,0 +1,118 @@
+//! One trial: a reference, its open-loop execution and AURA's, under the same noise.
+use super::reference::{random_reference, ATTEMPTS};
+use super::TrackingError;
+use aura_model::{rng, Control, Scene, State, System};
+use aura_optimise::{
+    choose_control, edge_valid, Child, ChoiceSource, RecoveryOptimiser, TerminalLoss,
+};
+use rand_distr::{Distribution, StandardNormal};
+
+/// Everything one trial produced. Index k of the per-step vectors is step k + 1 (the state
+/// after k + 1 controls); the start is exact for both methods and not listed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trial<const NX: usize, const NU: usize> {
+    pub reference: Vec<State<NX>>,
+    pub nominal: Vec<Control<NU>>,
+    pub open_loop: Vec<State<NX>>,
+    pub aura: Vec<State<NX>>,
+    /// The controls AURA executed (the first is always the nominal one).
+    pub aura_controls: Vec<Control<NU>>,
+    /// Whether AURA's control k came from the optimiser (decisions for controls 1..T).
+    pub optimised: Vec<bool>,
+    pub open_loop_error: Vec<f64>,
+    pub aura_error: Vec<f64>,
+    pub open_loop_error_euclidean: Vec<f64>,
+    pub aura_error_euclidean: Vec<f64>,
+}
+
+/// Seeds of the random streams of trial `t` (stream numbers within the user seed).
+fn streams(t: usize) -> (u64, u64) {
+    (3 * t as u64, 3 * t as u64 + 1)
+}
+
+/// The optimiser's seed at `step` of trial `t`: a SplitMix64 mix, so that every call
+/// draws its own samples.
+fn optimiser_seed(seed: u64, t: usize, step: usize) -> u64 {
+    let mut z = seed ^ ((t as u64) << 20 | step as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+pub(crate) fn run_trial<const NX: usize, const NU: usize, S, L>(
+    opt: &RecoveryOptimiser<NX, NU, S, L>,
+    scene: &Scene,
+    steps: usize,
+    seed: u64,
+    t: usize,
+) -> Result<Trial<NX, NU>, TrackingError>
+where
+    S: System<NX, NU>,
+    L: TerminalLoss<NX>,
+{
+    let (sys, loss) = (opt.system(), opt.loss());
+    let dt = scene.control_duration;
+    let (ref_stream, noise_stream) = streams(t);
+    let (xs, us) = random_reference(sys, scene, steps, &mut rng::stream(seed, ref_stream))
+        .ok_or_else(|| TrackingError::NoReference {
+            trial: t,
+            steps,
+            scene: scene.name.clone(),
+            attempts: ATTEMPTS,
+        })?;
+    // One noise draw per control interval, shared by both methods.
+    let sigma = scene.noise_sigma_state::<NX>();
+    let mut nr = rng::stream(seed, noise_stream);
+    let noise: Vec<State<NX>> = (0..steps)
+        .map(|_| sigma.component_mul(&State::<NX>::from_fn(|_, _| StandardNormal.sample(&mut nr))))
+        .collect();
+    let valid = |x: &State<NX>, u: &Control<NU>| {
+        edge_valid(sys, &scene.world, x, u, dt, scene.collision_step)
+    };
+
+    let mut open = xs[0];
+    let mut cur = xs[0];
+    let mut u_exec = us[0];
+    let mut tr = Trial {
+        reference: xs.clone(),
+        nominal: us.clone(),
+        open_loop: Vec::with_capacity(steps),
+        aura: Vec::with_capacity(steps),
+        aura_controls: vec![u_exec],
+        optimised: Vec::with_capacity(steps - 1),
+        open_loop_error: Vec::with_capacity(steps),
+        aura_error: Vec::with_capacity(steps),
+        open_loop_error_euclidean: Vec::with_capacity(steps),
+        aura_error_euclidean: Vec::with_capacity(steps),
+    };
+    for k in 0..steps {
+        open = sys.normalize(sys.propagate(&open, &us[k], dt) + noise[k]);
+        // AURA: while u_exec runs, optimise from around its predicted end towards the
+        // reference's next state; then choose from the observed state.
+        let predicted = sys.propagate(&cur, &u_exec, dt);
+        let observed = sys.normalize(predicted + noise[k]);
+        if k + 1 < steps {
+            let child = Child {
+                state: xs[k + 2],
+                control: us[k + 1],
+            };
+            let cand = opt.optimise(&predicted, &[child], optimiser_seed(seed, t, k), None)?;
+            let choice = choose_control(sys, loss, dt, &cand, 0, &child, &observed, valid)?;
+            u_exec = choice.control;
+            tr.aura_controls.push(u_exec);
+            tr.optimised
+                .push(matches!(choice.source, ChoiceSource::Optimised { .. }));
+        }
+        cur = observed;
+        let target = &xs[k + 1];
+        tr.open_loop_error.push(loss.distance(&open, target));
+        tr.aura_error.push(loss.distance(&cur, target));
+        tr.open_loop_error_euclidean
+            .push(sys.difference(&open, target).norm());
+        tr.aura_error_euclidean
+            .push(sys.difference(&cur, target).norm());
+        tr.open_loop.push(open);
+        tr.aura.push(cur);
+    }
+    Ok(tr)
+}
