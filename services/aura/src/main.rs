@@ -3,6 +3,9 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+mod bench;
+mod bench_optimiser;
+mod experiment;
 mod plan;
 mod plan_svg;
 
@@ -18,12 +21,24 @@ struct Cli {
 enum Command {
     /// Plan on a scene with SST, AO-RRT or AO-EST; write plan.json and plan.svg.
     Plan(plan::PlanArgs),
+    /// Run an experiment of the paper (the tracking-error table).
+    Experiment {
+        #[command(subcommand)]
+        command: experiment::ExperimentCommand,
+    },
+    /// Benchmarks (the recovery optimiser).
+    Bench {
+        #[command(subcommand)]
+        command: bench::BenchCommand,
+    },
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Plan(args) => plan::run(args),
+        Command::Experiment { command } => experiment::run(command),
+        Command::Bench { command } => bench::run(command),
     };
     match result {
         Ok(code) => code,

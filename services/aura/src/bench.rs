@@ -1,0 +1,16 @@
+//! `aura bench …`: timing benchmarks.
+use anyhow::Result;
+use clap::Subcommand;
+use std::process::ExitCode;
+
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// Wall time of the recovery optimiser (car, c = 1) against b, on 1 and 2 threads.
+    Optimiser(crate::bench_optimiser::OptimiserBenchArgs),
+}
+
+pub fn run(cmd: BenchCommand) -> Result<ExitCode> {
+    match cmd {
+        BenchCommand::Optimiser(a) => crate::bench_optimiser::run(a),
+    }
+}

@@ -1,0 +1,156 @@
+//! `aura bench optimiser`: the recovery optimiser's wall time for the car (c = 1, 25 Adam
+//! steps) against b, on 1 and 2 threads (separate rayon pools), median of repetitions.
+use anyhow::{bail, Context, Result};
+use aura_model::{Control, State, System, SystemSpec};
+use aura_optimise::{AdamSettings, CarLoss, Child, OptimiserSettings, RecoveryOptimiser};
+use aura_plot::{LineChart, Series};
+use clap::Args;
+use std::fmt::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Debug, Args)]
+pub struct OptimiserBenchArgs {
+    /// Where optimiser_raw.csv, optimiser.csv, optimiser.svg and optimiser.md go.
+    #[arg(long, default_value = "runs/bench_optimiser")]
+    pub out: PathBuf,
+    /// Batch sizes b.
+    #[arg(long, value_delimiter = ',', default_value = "1000,5000,20000,40000")]
+    pub samples: Vec<usize>,
+    /// Thread counts, each its own rayon pool.
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    pub threads: Vec<usize>,
+    /// Timed repetitions per (b, threads); the median is reported.
+    #[arg(long, default_value_t = 21)]
+    pub repetitions: usize,
+    /// Adam steps per row.
+    #[arg(long, default_value_t = 25)]
+    pub iterations: usize,
+    /// Car scene giving the model parameters and the sampling σ (its noise σ).
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+}
+
+/// The goal of the issue: b = 5000 × 25 steps within 10 ms on this machine.
+const GOAL_MS: f64 = 10.0;
+
+pub fn run(a: OptimiserBenchArgs) -> Result<ExitCode> {
+    if a.repetitions == 0 || a.samples.is_empty() || a.threads.contains(&0) {
+        bail!("need at least one repetition, one b and thread counts >= 1");
+    }
+    let scene = crate::experiment::resolve_scene(a.scene.as_deref(), "config/scenes/car_two_routes.toml")?;
+    let SystemSpec::KinematicCar(car) = &scene.system else {
+        bail!("the optimiser benchmark needs a car scene, {} is not", scene.source.display());
+    };
+    // A typical cycle: the prediction is a little off the planned state, one child.
+    let planned = scene.start_state::<3>();
+    let u = Control::<2>::new(0.6, 0.1);
+    let child = Child { state: car.propagate(&planned, &u, scene.control_duration), control: u };
+    let predicted = planned + State::<3>::new(0.002, -0.003, 0.02);
+
+    let pools = a
+        .threads
+        .iter()
+        .map(|&n| rayon::ThreadPoolBuilder::new().num_threads(n).build().map(|p| (n, p)))
+        .collect::<Result<Vec<_>, _>>()?;
+    let optimisers = a
+        .samples
+        .iter()
+        .map(|&b| {
+            let settings = OptimiserSettings {
+                samples: b,
+                sigma: scene.noise_sigma.clone(),
+                iterations: a.iterations,
+                adam: AdamSettings::default(),
+                control_duration: scene.control_duration,
+            };
+            RecoveryOptimiser::new(car.clone(), CarLoss { angle_weight: car.angle_weight }, settings).map(|o| (b, o))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+
+    // Warm up every pool and size, then interleave the repetitions so that load from other
+    // processes spreads over all configurations alike.
+    let mut raw: Vec<(usize, usize, usize, f64)> = Vec::new();
+    for rep in 0..a.repetitions + 2 {
+        for (b, opt) in &optimisers {
+            for (n, pool) in &pools {
+                let t0 = Instant::now();
+                let c = pool.install(|| opt.optimise(&predicted, &[child], rep as u64, None))?;
+                let dt = t0.elapsed().as_secs_f64();
+                std::hint::black_box(&c);
+                if rep >= 2 {
+                    raw.push((*b, *n, rep - 2, dt));
+                }
+            }
+        }
+    }
+
+    let mut table = Vec::new();
+    for (b, _) in &optimisers {
+        for (n, _) in &pools {
+            let mut t: Vec<f64> = raw.iter().filter(|r| r.0 == *b && r.1 == *n).map(|r| r.3).collect();
+            t.sort_by(f64::total_cmp);
+            table.push((*b, *n, t[t.len() / 2] * 1e3, t[0] * 1e3, t[t.len() - 1] * 1e3));
+        }
+    }
+    std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create {}", a.out.display()))?;
+    let write = |name: &str, text: &str| {
+        let p = a.out.join(name);
+        std::fs::write(&p, text).with_context(|| format!("cannot write {}", p.display()))
+    };
+    let mut csv = String::from("b,threads,repetition,seconds\n");
+    for (b, n, r, s) in &raw {
+        let _ = writeln!(csv, "{b},{n},{r},{s:.9}");
+    }
+    write("optimiser_raw.csv", &csv)?;
+    let mut csv = String::from("b,threads,median_ms,min_ms,max_ms,row_steps_per_second\n");
+    for (b, n, med, lo, hi) in &table {
+        let rate = (*b * a.iterations) as f64 / (med / 1e3);
+        let _ = writeln!(csv, "{b},{n},{med:.4},{lo:.4},{hi:.4},{rate:.0}");
+    }
+    write("optimiser.csv", &csv)?;
+    let md = markdown(&a, &table);
+    write("optimiser.md", &md)?;
+    let mut chart = LineChart::new(
+        format!("Recovery optimiser, car, c = 1, {} Adam steps", a.iterations),
+        "b (samples)",
+        "median wall time (ms)",
+    )
+    .log_log()
+    .with_reference(GOAL_MS, "goal: b = 5000 in 10 ms");
+    for (n, _) in &pools {
+        let pts = table.iter().filter(|r| r.1 == *n).map(|r| (r.0 as f64, r.2)).collect();
+        chart = chart.with_series(Series::new(format!("{n} thread{}", if *n == 1 { "" } else { "s" }), pts));
+    }
+    write("optimiser.svg", &chart.to_svg(760.0, 440.0))?;
+    print!("{md}");
+    println!("files in {}", a.out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The table with the machine and the command, as committed evidence.
+fn markdown(a: &OptimiserBenchArgs, table: &[(usize, usize, f64, f64, f64)]) -> String {
+    let mut m = String::from("| b | threads | median (ms) | min (ms) | max (ms) | row-steps/s |\n|---|---|---|---|---|---|\n");
+    for (b, n, med, lo, hi) in table {
+        let rate = (*b * a.iterations) as f64 / (med / 1e3);
+        let _ = writeln!(m, "| {b} | {n} | {med:.2} | {lo:.2} | {hi:.2} | {:.1} M |", rate / 1e6);
+    }
+    let _ = writeln!(
+        m,
+        "\nMachine: {} ({} logical CPUs), load average at the end: {}.",
+        cpu_model(),
+        std::thread::available_parallelism().map_or(0, |n| n.get()),
+        std::fs::read_to_string("/proc/loadavg").unwrap_or_default().split_whitespace().take(3).collect::<Vec<_>>().join(" ")
+    );
+    let _ = writeln!(m, "Command: `{}`", std::env::args().collect::<Vec<_>>().join(" "));
+    let _ = writeln!(m, "{} timed repetitions per cell after 2 warm-up rounds, interleaved; one call = sampling + optimisation.", a.repetitions);
+    m
+}
+
+fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split(':').nth(1)).map(|s| s.trim().to_string()))
+        .unwrap_or_else(|| "unknown CPU".into())
+}

@@ -1,0 +1,153 @@
+//! `aura experiment tracking`: the paper's tracking-error table (open loop vs AURA).
+use anyhow::{bail, Context, Result};
+use aura_experiments::tracking::{self, TrackingConfig};
+use aura_model::{Scene, SystemSpec};
+use aura_optimise::AdamSettings;
+use clap::{Args, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Debug, Subcommand)]
+pub enum ExperimentCommand {
+    /// Mean step-wise tracking error under Gaussian noise: open loop vs AURA's recovery
+    /// controls; writes steps.csv, trials.csv, summary.json, summary.md, error_per_step.svg.
+    Tracking(TrackingArgs),
+}
+
+/// The systems of the experiments, each with its default scene.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SystemArg {
+    Car,
+    DoubleIntegrator,
+}
+
+impl SystemArg {
+    fn default_scene(self) -> &'static str {
+        match self {
+            SystemArg::Car => "config/scenes/car_two_routes.toml",
+            SystemArg::DoubleIntegrator => "config/scenes/di_boxes.toml",
+        }
+    }
+
+    fn matches(self, spec: &SystemSpec) -> bool {
+        matches!(
+            (self, spec),
+            (SystemArg::Car, SystemSpec::KinematicCar(_))
+                | (SystemArg::DoubleIntegrator, SystemSpec::DoubleIntegrator(_))
+        )
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct TrackingArgs {
+    #[arg(long, value_enum)]
+    pub system: SystemArg,
+    #[arg(long, default_value_t = 100)]
+    pub trials: usize,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output directory (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Scene file; by default config/scenes/car_two_routes.toml or di_boxes.toml.
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// b: states sampled around each predicted state.
+    #[arg(long, default_value_t = 5000)]
+    pub samples: usize,
+    /// Adam steps per (sample, child) row.
+    #[arg(long, default_value_t = 25)]
+    pub iterations: usize,
+    /// Adam's learning rate.
+    #[arg(long, default_value_t = 0.05)]
+    pub lr: f64,
+    /// Controls per reference trajectory.
+    #[arg(long, default_value_t = 10)]
+    pub steps: usize,
+    /// Sampling σ around the prediction as a multiple of the scene's noise σ.
+    #[arg(long, default_value_t = 1.0)]
+    pub sample_sigma_scale: f64,
+}
+
+pub fn run(cmd: ExperimentCommand) -> Result<ExitCode> {
+    match cmd {
+        ExperimentCommand::Tracking(a) => run_tracking(a),
+    }
+}
+
+/// A scene file given on the command line, or the default one: relative to the current
+/// directory first, then to the workspace this binary was built from.
+pub(crate) fn resolve_scene(given: Option<&Path>, default: &str) -> Result<Scene> {
+    let path = match given {
+        Some(p) => p.to_path_buf(),
+        None => {
+            let here = PathBuf::from(default);
+            if here.exists() {
+                here
+            } else {
+                Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(default)
+            }
+        }
+    };
+    Ok(Scene::load(&path)?)
+}
+
+fn run_tracking(a: TrackingArgs) -> Result<ExitCode> {
+    let scene = resolve_scene(a.scene.as_deref(), a.system.default_scene())?;
+    if !a.system.matches(&scene.system) {
+        bail!(
+            "scene {} is not a {:?} scene",
+            scene.source.display(),
+            a.system
+        );
+    }
+    if !(a.sample_sigma_scale.is_finite() && a.sample_sigma_scale >= 0.0) {
+        bail!("--sample-sigma-scale must be finite and >= 0, got {}", a.sample_sigma_scale);
+    }
+    let sample_sigma = scene.noise_sigma.iter().map(|s| s * a.sample_sigma_scale).collect();
+    let config = TrackingConfig {
+        trials: a.trials,
+        steps: a.steps,
+        samples: a.samples,
+        iterations: a.iterations,
+        adam: AdamSettings {
+            learning_rate: a.lr,
+            ..AdamSettings::default()
+        },
+        sample_sigma: Some(sample_sigma),
+        ..TrackingConfig::paper(scene, a.trials, a.seed, a.out.clone())
+    };
+    let bar = ProgressBar::new(a.trials as u64).with_style(
+        ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} trials, {elapsed} (eta {eta})")
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(format!("tracking {:?}", a.system));
+    let start = Instant::now();
+    let s = tracking::run(&config, &|| bar.inc(1)).context("the tracking experiment failed")?;
+    bar.finish_and_clear();
+    println!(
+        "{} on {}: {} trials in {:.1} s (b = {}, {} Adam steps, lr {})",
+        s.system,
+        s.scene,
+        a.trials,
+        start.elapsed().as_secs_f64(),
+        a.samples,
+        a.iterations,
+        a.lr
+    );
+    println!(
+        "  mean step error  AURA {:.4} ± {:.4}   open loop {:.4} ± {:.4}   reduction {:.1}%",
+        s.aura_mean_error, s.aura_std_error, s.open_loop_mean_error, s.open_loop_std_error, s.reduction_percent
+    );
+    if let Some(p) = s.paper {
+        println!(
+            "  paper            AURA {:.4}            open loop {:.4}            reduction {:.1}%",
+            p.aura_mean_error, p.open_loop_mean_error, p.reduction_percent
+        );
+    }
+    println!("  files in {}", a.out.display());
+    Ok(ExitCode::SUCCESS)
+}
