@@ -10,7 +10,7 @@ use crate::grid::Grid;
 use crate::planner::{PlannerKind, PlannerSettings};
 use crate::problem::Problem;
 use crate::prune;
-use crate::search::{Expand, Proposal, Search};
+use crate::search::{Expand, Hint, Proposal, Search};
 use crate::tree::NodeId;
 use aura_model::rng::Rng;
 use aura_model::{State, System};
@@ -43,10 +43,7 @@ impl Density {
     fn remove(&mut self, key: CellKey, id: NodeId) {
         let at = self.index[&key];
         let members = &mut self.cells[at].1;
-        let k = members
-            .iter()
-            .position(|&m| m == id)
-            .expect("node is in its density cell");
+        let k = members.iter().position(|&m| m == id).expect("node is in its density cell");
         members.remove(k);
         if members.is_empty() {
             self.index.remove(&key);
@@ -80,29 +77,16 @@ pub struct AoEst<const NX: usize, const NU: usize, S: System<NX, NU>> {
 impl<const NX: usize, const NU: usize, S: System<NX, NU>> AoEst<NX, NU, S> {
     pub fn new(problem: Problem<NX, NU, S>, settings: PlannerSettings) -> Self {
         let cell = problem.sst.selection_radius / problem.system.position_weight();
-        let nodes = Grid::new(
-            problem.world.dims,
-            problem.world.min,
-            problem.world.max,
-            cell,
-        );
+        let nodes = Grid::new(problem.world.dims, problem.world.min, problem.world.max, cell);
         let cost_bin = problem.sst.selection_radius / settings.cost_weight.max(1e-9);
-        let mut p = AoEst {
-            search: Search::new(problem, settings),
-            nodes,
-            density: Density::default(),
-            cost_bin,
-        };
+        let mut p = AoEst { search: Search::new(problem, settings), nodes, density: Density::default(), cost_bin };
         p.rebuild_indices();
         p
     }
 
     fn key(&self, x: &State<NX>, cost: f64) -> CellKey {
         let cell = self.nodes.cell_of(&self.search.problem.system.position(x));
-        (
-            cell,
-            (cost / self.cost_bin).floor().min(u32::MAX as f64) as u32,
-        )
+        (cell, (cost / self.cost_bin).floor().min(u32::MAX as f64) as u32)
     }
 
     fn rebuild_indices(&mut self) {
@@ -131,11 +115,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for 
         let tree = &s.tree;
         let parent = if rng.random::<f64>() < s.problem.goal_bias {
             let goal = &s.problem.goal;
-            self.nodes
-                .nearest(&sys.position(goal), sys.position_weight(), |id| {
-                    sys.distance(tree.state(id), goal)
-                })?
-                .0
+            self.nodes.nearest(&sys.position(goal), sys.position_weight(), |id| sys.distance(tree.state(id), goal))?.0
         } else {
             self.density.pick(rng)?
         };
@@ -146,6 +126,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for 
             parent_generation: tree.node(parent).generation,
             state,
             control,
+            hint: Hint::default(),
         })
     }
 
@@ -163,16 +144,13 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for 
             for (id, x, c) in removed {
                 let key = self.key(&x, c);
                 self.density.remove(key, id);
-                self.nodes
-                    .remove(id, &self.search.problem.system.position(&x));
+                self.nodes.remove(id, &self.search.problem.system.position(&x));
             }
         }
     }
 }
 
-impl<const NX: usize, const NU: usize, S: System<NX, NU>> PlannerCore<NX, NU, S>
-    for AoEst<NX, NU, S>
-{
+impl<const NX: usize, const NU: usize, S: System<NX, NU>> PlannerCore<NX, NU, S> for AoEst<NX, NU, S> {
     const KIND: PlannerKind = PlannerKind::AoEst;
 
     fn after_reroot(&mut self, _map: &[Option<NodeId>]) {

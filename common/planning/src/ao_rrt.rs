@@ -10,7 +10,7 @@ use crate::grid::Grid;
 use crate::planner::{PlannerKind, PlannerSettings};
 use crate::problem::Problem;
 use crate::prune;
-use crate::search::{Expand, Proposal, Search};
+use crate::search::{Expand, Hint, Proposal, Search};
 use crate::tree::NodeId;
 use aura_model::rng::Rng;
 use aura_model::System;
@@ -26,16 +26,8 @@ pub struct AoRrt<const NX: usize, const NU: usize, S: System<NX, NU>> {
 impl<const NX: usize, const NU: usize, S: System<NX, NU>> AoRrt<NX, NU, S> {
     pub fn new(problem: Problem<NX, NU, S>, settings: PlannerSettings) -> Self {
         let cell = problem.sst.selection_radius / problem.system.position_weight();
-        let nodes = Grid::new(
-            problem.world.dims,
-            problem.world.min,
-            problem.world.max,
-            cell,
-        );
-        let mut p = AoRrt {
-            search: Search::new(problem, settings),
-            nodes,
-        };
+        let nodes = Grid::new(problem.world.dims, problem.world.min, problem.world.max, cell);
+        let mut p = AoRrt { search: Search::new(problem, settings), nodes };
         p.rebuild_index();
         p
     }
@@ -60,23 +52,17 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for 
         let target = s.sample_target(rng);
         let c_best = s.best_cost();
         let w = s.settings.cost_weight;
-        let target_cost = if c_best.is_finite() {
-            rng.random_range(0.0..=c_best)
-        } else {
-            0.0
-        };
+        let target_cost = if c_best.is_finite() { rng.random_range(0.0..=c_best) } else { 0.0 };
         let tree = &s.tree;
-        let (parent, _) =
-            self.nodes
-                .nearest(&sys.position(&target), sys.position_weight(), |id| {
-                    let dx = sys.distance(tree.state(id), &target);
-                    if c_best.is_finite() {
-                        let dc = tree.cost(id) - target_cost;
-                        (dx * dx + w * dc * dc).sqrt()
-                    } else {
-                        dx
-                    }
-                })?;
+        let (parent, _) = self.nodes.nearest(&sys.position(&target), sys.position_weight(), |id| {
+            let dx = sys.distance(tree.state(id), &target);
+            if c_best.is_finite() {
+                let dc = tree.cost(id) - target_cost;
+                (dx * dx + w * dc * dc).sqrt()
+            } else {
+                dx
+            }
+        })?;
         let control = sys.sample_control(rng);
         let state = s.problem.propagate_valid(tree.state(parent), &control)?;
         Some(Proposal {
@@ -84,6 +70,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for 
             parent_generation: tree.node(parent).generation,
             state,
             control,
+            hint: Hint::default(),
         })
     }
 
@@ -93,17 +80,13 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for 
             self.nodes.insert(id, &pos);
             if self.search.best == Some(id) {
                 let (sys, grid) = (self.search.problem.system.clone(), &mut self.nodes);
-                prune::by_bound(&mut self.search, |id, x, _| {
-                    grid.remove(id, &sys.position(x))
-                });
+                prune::by_bound(&mut self.search, |id, x, _| grid.remove(id, &sys.position(x)));
             }
         }
     }
 }
 
-impl<const NX: usize, const NU: usize, S: System<NX, NU>> PlannerCore<NX, NU, S>
-    for AoRrt<NX, NU, S>
-{
+impl<const NX: usize, const NU: usize, S: System<NX, NU>> PlannerCore<NX, NU, S> for AoRrt<NX, NU, S> {
     const KIND: PlannerKind = PlannerKind::AoRrt;
 
     fn after_reroot(&mut self, _map: &[Option<NodeId>]) {

@@ -8,10 +8,7 @@ use aura_model::{Scene, System, SystemVisitor};
 use std::path::PathBuf;
 
 fn scene(name: &str) -> Scene {
-    Scene::load(
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../config/scenes/{name}.toml")),
-    )
-    .unwrap()
+    Scene::load(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../config/scenes/{name}.toml"))).unwrap()
 }
 
 /// Iterations within which every planner must find a first solution.
@@ -47,33 +44,18 @@ fn solve<const NX: usize, const NU: usize, S: System<NX, NU>>(
 }
 
 /// Checks that every node descends from the root and that costs equal a recomputation.
-fn check_tree<const NX: usize, const NU: usize, S: System<NX, NU>>(
-    p: &dyn AnytimePlanner<NX, NU, S>,
-) {
+fn check_tree<const NX: usize, const NU: usize, S: System<NX, NU>>(p: &dyn AnytimePlanner<NX, NU, S>) {
     let t = p.tree();
     let sys = &p.problem().system;
     assert_eq!(t.node(t.root()).parent, None);
     assert_eq!(t.cost(t.root()), 0.0);
     for id in t.ids() {
-        assert!(
-            t.descends_from(id, t.root()),
-            "{}: node {id} is not below the root",
-            p.kind()
-        );
+        assert!(t.descends_from(id, t.root()), "{}: node {id} is not below the root", p.kind());
         if let Some(parent) = t.node(id).parent {
             let expect = t.cost(parent) + sys.distance(t.state(parent), t.state(id));
-            assert!(
-                (t.cost(id) - expect).abs() < 1e-9,
-                "{}: cost of {id} is {} not {expect}",
-                p.kind(),
-                t.cost(id)
-            );
+            assert!((t.cost(id) - expect).abs() < 1e-9, "{}: cost of {id} is {} not {expect}", p.kind(), t.cost(id));
             // The stored control really drives the parent to the child.
-            let end = sys.propagate(
-                t.state(parent),
-                &t.node(id).control,
-                p.problem().control_duration,
-            );
+            let end = sys.propagate(t.state(parent), &t.node(id).control, p.problem().control_duration);
             assert!(sys.distance(&end, t.state(id)) < 1e-9);
         }
     }
@@ -85,10 +67,7 @@ impl SystemVisitor for Suite {
     type Output = ();
     fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, sys: &S, scene: &Scene) {
         let kind = self.0;
-        let settings = PlannerSettings {
-            seed: 5,
-            ..Default::default()
-        };
+        let settings = PlannerSettings { seed: 5, ..Default::default() };
 
         // Solves, with monotone costs, and the solution is a valid path.
         let mut p = planner(kind, sys, scene, settings);
@@ -101,16 +80,10 @@ impl SystemVisitor for Suite {
         let problem = p.problem().clone();
         assert!(problem.in_goal(best.states.last().unwrap()));
         for (i, u) in best.controls.iter().enumerate() {
-            let end = problem
-                .propagate_valid(&best.states[i], u)
-                .expect("every edge of the solution is valid");
+            let end = problem.propagate_valid(&best.states[i], u).expect("every edge of the solution is valid");
             assert!(sys.distance(&end, &best.states[i + 1]) < 1e-9);
         }
-        let j: f64 = best
-            .states
-            .windows(2)
-            .map(|w| sys.distance(&w[0], &w[1]))
-            .sum();
+        let j: f64 = best.states.windows(2).map(|w| sys.distance(&w[0], &w[1])).sum();
         assert!((j - best.cost).abs() < 1e-9);
         let pi = p.solutions(5);
         assert_eq!(pi[0].cost, best.cost);
@@ -122,12 +95,7 @@ impl SystemVisitor for Suite {
         q.run(Budget::iterations(p.iterations()));
         assert_eq!(q.tree().len(), p.tree().len());
         assert_eq!(q.best(), p.best());
-        let states = |a: &dyn AnytimePlanner<NX, NU, S>| {
-            a.tree()
-                .ids()
-                .map(|i| *a.tree().state(i))
-                .collect::<Vec<_>>()
-        };
+        let states = |a: &dyn AnytimePlanner<NX, NU, S>| a.tree().ids().map(|i| *a.tree().state(i)).collect::<Vec<_>>();
         assert_eq!(states(q.as_ref()), states(p.as_ref()));
 
         // Re-rooting at the second state of the best path, then continuing.
@@ -137,9 +105,7 @@ impl SystemVisitor for Suite {
         p.reroot(next).unwrap();
         check_tree(p.as_ref());
         assert_eq!(p.tree().state(p.tree().root()), &best.states[1]);
-        let after = p
-            .best()
-            .expect("the rest of the best path survives re-rooting");
+        let after = p.best().expect("the rest of the best path survives re-rooting");
         assert!((after.cost - (before_cost - edge)).abs() < 1e-9);
         p.run(Budget::iterations(5_000));
         check_tree(p.as_ref());
@@ -196,28 +162,11 @@ fn parallel_batches_do_not_depend_on_threads() {
     struct Check;
     impl SystemVisitor for Check {
         type Output = ();
-        fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(
-            self,
-            sys: &S,
-            scene: &Scene,
-        ) {
+        fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, sys: &S, scene: &Scene) {
             for kind in PlannerKind::ALL {
-                let serial = PlannerSettings {
-                    seed: 9,
-                    batch: 64,
-                    parallel: false,
-                    ..Default::default()
-                };
+                let serial = PlannerSettings { seed: 9, batch: 64, parallel: false, ..Default::default() };
                 let mut a = planner(kind, sys, scene, serial);
-                let mut b = planner(
-                    kind,
-                    sys,
-                    scene,
-                    PlannerSettings {
-                        parallel: true,
-                        ..serial
-                    },
-                );
+                let mut b = planner(kind, sys, scene, PlannerSettings { parallel: true, ..serial });
                 a.run(Budget::iterations(20_000));
                 b.run(Budget::iterations(20_000));
                 assert_eq!(a.tree().len(), b.tree().len(), "{kind}");

@@ -1,18 +1,14 @@
 //! The [`AnytimePlanner`] implementation every planner gets from its [`Expand`] step and
 //! two index hooks, so that the contract (run, best, Π, re-root, restart, clear) is
 //! written once.
-use crate::planner::{
-    AnytimePlanner, Budget, Improvement, PlannerKind, Progress, RerootError, Solution,
-};
+use crate::planner::{AnytimePlanner, Budget, Improvement, PlannerKind, Progress, RerootError, Solution};
 use crate::problem::Problem;
 use crate::search::{self, Expand};
 use crate::tree::{NodeId, Tree};
 use aura_model::{State, System};
 
 /// What a planner adds to the shared search: its kind and how its indices follow the tree.
-pub trait PlannerCore<const NX: usize, const NU: usize, S: System<NX, NU>>:
-    Expand<NX, NU, S> + Send
-{
+pub trait PlannerCore<const NX: usize, const NU: usize, S: System<NX, NU>>: Expand<NX, NU, S> + Send {
     const KIND: PlannerKind;
     /// The tree was re-rooted and compacted (`map`: old slot → new id); rebuild indices once.
     fn after_reroot(&mut self, map: &[Option<NodeId>]);
@@ -20,9 +16,7 @@ pub trait PlannerCore<const NX: usize, const NU: usize, S: System<NX, NU>>:
     fn after_restart(&mut self);
 }
 
-impl<const NX: usize, const NU: usize, S: System<NX, NU>, P: PlannerCore<NX, NU, S>>
-    AnytimePlanner<NX, NU, S> for P
-{
+impl<const NX: usize, const NU: usize, S: System<NX, NU>, P: PlannerCore<NX, NU, S>> AnytimePlanner<NX, NU, S> for P {
     fn kind(&self) -> PlannerKind {
         P::KIND
     }

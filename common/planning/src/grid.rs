@@ -28,14 +28,7 @@ impl Grid {
             counts[i] = (((max[i] - min[i]) / cell).ceil() as usize).max(1);
         }
         let total = counts[0] * counts[1] * counts[2];
-        Grid {
-            dims,
-            min,
-            cell,
-            counts,
-            cells: vec![Vec::new(); total],
-            len: 0,
-        }
+        Grid { dims, min, cell, counts, cells: vec![Vec::new(); total], len: 0 }
     }
 
     pub fn len(&self) -> usize {
@@ -85,10 +78,7 @@ impl Grid {
     pub fn remove(&mut self, id: u32, p: &[f64; 3]) {
         let i = self.index(self.coords(p));
         let cell = &mut self.cells[i];
-        let at = cell
-            .iter()
-            .position(|&x| x == id)
-            .expect("removing an id that is not in the grid");
+        let at = cell.iter().position(|&x| x == id).expect("removing an id that is not in the grid");
         cell.remove(at); // keep insertion order: iteration order stays deterministic
         self.len -= 1;
     }
@@ -120,20 +110,12 @@ impl Grid {
     /// The id minimising `dist`, searching rings of cells outwards from `p` until no
     /// unvisited cell can hold anything closer. `weight` must satisfy
     /// `dist(id) >= weight · ‖p - pos(id)‖` for every id.
-    pub fn nearest(
-        &self,
-        p: &[f64; 3],
-        weight: f64,
-        mut dist: impl FnMut(u32) -> f64,
-    ) -> Option<(u32, f64)> {
+    pub fn nearest(&self, p: &[f64; 3], weight: f64, mut dist: impl FnMut(u32) -> f64) -> Option<(u32, f64)> {
         if self.len == 0 {
             return None;
         }
         let c = self.coords(p);
-        let max_ring = (0..self.dims)
-            .map(|i| c[i].max(self.counts[i] - 1 - c[i]))
-            .max()
-            .unwrap_or(0);
+        let max_ring = (0..self.dims).map(|i| c[i].max(self.counts[i] - 1 - c[i])).max().unwrap_or(0);
         let mut best: Option<(u32, f64)> = None;
         for ring in 0..=max_ring {
             // A cell `ring` steps away is at least `ring - 1` cell widths from `p`, which
@@ -158,10 +140,7 @@ impl Grid {
         let r = ring as isize;
         let range = |i: usize| -> (isize, isize) {
             if i < self.dims {
-                (
-                    (c[i] as isize - r).max(0),
-                    (c[i] as isize + r).min(self.counts[i] as isize - 1),
-                )
+                ((c[i] as isize - r).max(0), (c[i] as isize + r).min(self.counts[i] as isize - 1))
             } else {
                 (0, 0)
             }
@@ -233,13 +212,9 @@ mod tests {
             let alive = |id: u32| id % 3 != 0;
             for _ in 0..300 {
                 let q = sample(&mut rng);
-                let (id, d) = g
-                    .nearest(&q, 1.0, |id| dist(&q, &pts[id as usize]))
-                    .unwrap();
-                let brute = (0..400u32)
-                    .filter(|&i| alive(i))
-                    .map(|i| dist(&q, &pts[i as usize]))
-                    .fold(f64::INFINITY, f64::min);
+                let (id, d) = g.nearest(&q, 1.0, |id| dist(&q, &pts[id as usize])).unwrap();
+                let brute =
+                    (0..400u32).filter(|&i| alive(i)).map(|i| dist(&q, &pts[i as usize])).fold(f64::INFINITY, f64::min);
                 assert_eq!(d, brute);
                 assert!(alive(id));
                 let mut near = Vec::new();
@@ -249,9 +224,7 @@ mod tests {
                     }
                 });
                 near.sort();
-                let expect: Vec<u32> = (0..400u32)
-                    .filter(|&i| alive(i) && dist(&q, &pts[i as usize]) <= 0.5)
-                    .collect();
+                let expect: Vec<u32> = (0..400u32).filter(|&i| alive(i) && dist(&q, &pts[i as usize]) <= 0.5).collect();
                 assert_eq!(near, expect);
             }
         }

@@ -21,8 +21,7 @@ pub mod tree;
 mod conformance;
 
 pub use planner::{
-    build, AnytimePlanner, Budget, Improvement, PlannerKind, PlannerSettings, Progress,
-    RerootError, Solution,
+    build, AnytimePlanner, Budget, Improvement, PlannerKind, PlannerSettings, Progress, RerootError, Solution,
 };
 pub use problem::Problem;
 pub use tree::{Node, NodeId, Tree};

@@ -13,16 +13,10 @@ pub struct Budget {
 
 impl Budget {
     pub fn iterations(n: u64) -> Self {
-        Budget {
-            iterations: Some(n),
-            deadline: None,
-        }
+        Budget { iterations: Some(n), deadline: None }
     }
     pub fn until(deadline: Instant) -> Self {
-        Budget {
-            iterations: None,
-            deadline: Some(deadline),
-        }
+        Budget { iterations: None, deadline: Some(deadline) }
     }
     pub fn seconds(s: f64) -> Self {
         Self::until(Instant::now() + std::time::Duration::from_secs_f64(s.max(0.0)))
@@ -116,12 +110,7 @@ pub struct PlannerSettings {
 
 impl Default for PlannerSettings {
     fn default() -> Self {
-        PlannerSettings {
-            seed: 0,
-            batch: 1,
-            parallel: false,
-            cost_weight: 1.0,
-        }
+        PlannerSettings { seed: 0, batch: 1, parallel: false, cost_weight: 1.0 }
     }
 }
 

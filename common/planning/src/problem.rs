@@ -36,10 +36,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Problem<NX, NU, S> {
 
     /// The same problem from another start state (a restart plan).
     pub fn with_start(&self, start: State<NX>) -> Self {
-        Problem {
-            start,
-            ..self.clone()
-        }
+        Problem { start, ..self.clone() }
     }
 
     /// Whether a single state is valid.
@@ -56,12 +53,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Problem<NX, NU, S> {
     }
 
     /// As [`Problem::propagate_valid`] for an edge of `duration` seconds.
-    pub fn propagate_valid_for(
-        &self,
-        x: &State<NX>,
-        u: &Control<NU>,
-        duration: f64,
-    ) -> Option<State<NX>> {
+    pub fn propagate_valid_for(&self, x: &State<NX>, u: &Control<NU>, duration: f64) -> Option<State<NX>> {
         let steps = (duration / self.collision_step - 1e-9).ceil().max(1.0) as usize;
         for k in 1..steps {
             let t = duration * k as f64 / steps as f64;

@@ -37,15 +37,11 @@ pub(crate) fn by_bound<const NX: usize, const NU: usize, S: System<NX, NU>>(
     let hopeless = |s: &Search<NX, NU, S>, id: NodeId| {
         s.tree.cost(id) + s.problem.cost_to_go_lower_bound(s.tree.state(id)) > best + 1e-12
     };
-    let tops: Vec<NodeId> = s
-        .tree
-        .ids()
-        .filter(|&id| hopeless(s, id) && s.tree.node(id).parent.is_some_and(|p| !hopeless(s, p)))
-        .collect();
+    let tops: Vec<NodeId> =
+        s.tree.ids().filter(|&id| hopeless(s, id) && s.tree.node(id).parent.is_some_and(|p| !hopeless(s, p))).collect();
     for top in tops {
         let mut removed = Vec::new();
-        s.tree
-            .remove_subtree(top, |id, n| removed.push((id, n.state, n.cost)));
+        s.tree.remove_subtree(top, |id, n| removed.push((id, n.state, n.cost)));
         for (id, state, cost) in removed {
             s.forget_node(id);
             on_remove(id, &state, cost);

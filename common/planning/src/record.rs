@@ -37,10 +37,7 @@ pub fn run_recorded<const NX: usize, const NU: usize, S: System<NX, NU>>(
     limit: Limit,
     mut progress: impl FnMut(f64, u64, Option<f64>),
 ) -> RunRecord {
-    assert!(
-        limit.seconds.is_some() || limit.iterations.is_some(),
-        "a run needs a limit"
-    );
+    assert!(limit.seconds.is_some() || limit.iterations.is_some(), "a run needs a limit");
     let start = Instant::now();
     let first_iteration = planner.iterations();
     let first_improvement = planner.improvements().len();
@@ -69,15 +66,8 @@ pub fn run_recorded<const NX: usize, const NU: usize, S: System<NX, NU>>(
         if let Some(&c) = CHECKPOINTS.get(next_checkpoint) {
             deadline = deadline.min(start + Duration::from_secs_f64(c));
         }
-        planner.run(Budget {
-            iterations: limit.iterations.map(|n| n - done),
-            deadline: Some(deadline),
-        });
-        progress(
-            start.elapsed().as_secs_f64(),
-            planner.iterations() - first_iteration,
-            planner.best().map(|b| b.cost),
-        );
+        planner.run(Budget { iterations: limit.iterations.map(|n| n - done), deadline: Some(deadline) });
+        progress(start.elapsed().as_secs_f64(), planner.iterations() - first_iteration, planner.best().map(|b| b.cost));
     }
     let seconds = start.elapsed().as_secs_f64();
     let iterations = planner.iterations() - first_iteration;

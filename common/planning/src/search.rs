@@ -109,19 +109,12 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Search<NX, NU, S> {
     }
 
     fn cheapest_goal(&self) -> Option<NodeId> {
-        self.goal_nodes
-            .iter()
-            .copied()
-            .min_by(|&a, &b| self.tree.cost(a).total_cmp(&self.tree.cost(b)))
+        self.goal_nodes.iter().copied().min_by(|&a, &b| self.tree.cost(a).total_cmp(&self.tree.cost(b)))
     }
 
     /// After the tree was re-rooted: remaps goal nodes and picks the best again.
     pub fn remap(&mut self, map: &[Option<NodeId>]) {
-        self.goal_nodes = self
-            .goal_nodes
-            .iter()
-            .filter_map(|&g| map[g as usize])
-            .collect();
+        self.goal_nodes = self.goal_nodes.iter().filter_map(|&g| map[g as usize]).collect();
         self.best = self.cheapest_goal();
         self.problem.start = *self.tree.state(self.tree.root());
     }
@@ -130,31 +123,14 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Search<NX, NU, S> {
     pub fn solution(&self, goal: NodeId) -> Solution<NX, NU> {
         let nodes = self.tree.path_to(goal);
         let states = nodes.iter().map(|&n| *self.tree.state(n)).collect();
-        let controls: Vec<Control<NU>> = nodes[1..]
-            .iter()
-            .map(|&n| self.tree.node(n).control)
-            .collect();
-        Solution {
-            cost: self.tree.cost(goal),
-            nodes,
-            states,
-            controls,
-        }
+        let controls: Vec<Control<NU>> = nodes[1..].iter().map(|&n| self.tree.node(n).control).collect();
+        Solution { cost: self.tree.cost(goal), nodes, states, controls }
     }
 
     pub fn solutions(&self, k: usize) -> Vec<Solution<NX, NU>> {
         let mut goals = self.goal_nodes.clone();
-        goals.sort_by(|&a, &b| {
-            self.tree
-                .cost(a)
-                .total_cmp(&self.tree.cost(b))
-                .then(a.cmp(&b))
-        });
-        goals
-            .into_iter()
-            .take(k)
-            .map(|g| self.solution(g))
-            .collect()
+        goals.sort_by(|&a, &b| self.tree.cost(a).total_cmp(&self.tree.cost(b)).then(a.cmp(&b)));
+        goals.into_iter().take(k).map(|g| self.solution(g)).collect()
     }
 }
 
@@ -165,6 +141,17 @@ pub struct Proposal<const NX: usize, const NU: usize> {
     pub parent_generation: u32,
     pub state: State<NX>,
     pub control: Control<NU>,
+    /// Read-only work a planner did for its own `apply` while proposing in parallel
+    /// (SST: the nearest witness among those that existed at the batch start).
+    pub hint: Hint,
+}
+
+/// See [`Proposal::hint`].
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Hint {
+    pub nearest: Option<u32>,
+    /// How many items the planner's index held when the hint was computed.
+    pub known: u32,
 }
 
 /// One planner's expansion step, split into a read-only proposal (selection, propagation,
@@ -219,14 +206,9 @@ pub(crate) fn run<const NX: usize, const NU: usize, S: System<NX, NU>, E: Expand
         }
         let proposals: Vec<Option<Proposal<NX, NU>>> = if parallel {
             let shared = &*e;
-            (0..n)
-                .into_par_iter()
-                .map(|k| shared.propose(&mut iteration_rng(seed, base + k)))
-                .collect()
+            (0..n).into_par_iter().map(|k| shared.propose(&mut iteration_rng(seed, base + k))).collect()
         } else {
-            (0..n)
-                .map(|k| e.propose(&mut iteration_rng(seed, base + k)))
-                .collect()
+            (0..n).map(|k| e.propose(&mut iteration_rng(seed, base + k))).collect()
         };
         for (k, p) in proposals.into_iter().enumerate() {
             // Improvements are stamped with the iteration that produced them.

@@ -8,7 +8,7 @@ use crate::core::PlannerCore;
 use crate::grid::Grid;
 use crate::planner::{PlannerKind, PlannerSettings};
 use crate::problem::Problem;
-use crate::search::{Expand, Proposal, Search};
+use crate::search::{Expand, Hint, Proposal, Search};
 use crate::tree::{NodeId, Tree};
 use aura_model::rng::Rng;
 use aura_model::{State, System};
@@ -99,41 +99,52 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
         let p = sys.position(target);
         let tree = self.tree();
         let mut best: Option<(NodeId, f64)> = None;
-        self.active
-            .for_each_near(&p, radius / sys.position_weight(), |id| {
-                if sys.distance(tree.state(id), target) <= radius {
-                    let c = tree.cost(id);
-                    if best.is_none_or(|(_, bc)| c < bc) {
-                        best = Some((id, c));
-                    }
+        self.active.for_each_near(&p, radius / sys.position_weight(), |id| {
+            if sys.distance(tree.state(id), target) <= radius {
+                let c = tree.cost(id);
+                if best.is_none_or(|(_, bc)| c < bc) {
+                    best = Some((id, c));
                 }
-            });
+            }
+        });
         match best {
             Some((id, _)) => id,
             None => {
                 self.active
-                    .nearest(&p, sys.position_weight(), |id| {
-                        sys.distance(tree.state(id), target)
-                    })
+                    .nearest(&p, sys.position_weight(), |id| sys.distance(tree.state(id), target))
                     .expect("the root is always active")
                     .0
             }
         }
     }
 
-    /// The witness nearest to `x` within δ_s, if any.
-    fn near_witness(&self, x: &State<NX>) -> Option<usize> {
+    /// The witness nearest to `x` within δ_s among those numbered `from` and up.
+    fn near_witness(&self, x: &State<NX>, from: usize) -> Option<(usize, f64)> {
         let sys = self.system();
         let radius = self.search.problem.sst.pruning_radius;
         let mut best: Option<(usize, f64)> = None;
-        self.witness_grid
-            .for_each_near(&sys.position(x), radius / sys.position_weight(), |w| {
-                let d = sys.distance(&self.witnesses[w as usize].state, x);
-                if d <= radius && best.is_none_or(|(_, bd)| d < bd) {
-                    best = Some((w as usize, d));
-                }
-            });
-        best.map(|(w, _)| w)
+        self.witness_grid.for_each_near(&sys.position(x), radius / sys.position_weight(), |w| {
+            let w = w as usize;
+            if w < from {
+                return;
+            }
+            let d = sys.distance(&self.witnesses[w].state, x);
+            if d <= radius && best.is_none_or(|(bw, bd)| d < bd || (d == bd && w < bw)) {
+                best = Some((w, d));
+            }
+        });
+        best
+    }
+
+    /// The nearest witness within δ_s now, given the one found when the proposal was made
+    /// (`hint`, among the first `known` witnesses): only newer witnesses need a look.
+    fn near_witness_now(&self, x: &State<NX>, hint: Option<u32>, known: usize) -> Option<usize> {
+        let old = hint.map(|w| (w as usize, self.system().distance(&self.witnesses[w as usize].state, x)));
+        let new = if self.witnesses.len() > known { self.near_witness(x, known) } else { None };
+        match (old, new) {
+            (Some(o), Some(n)) => Some(if n.1 < o.1 { n.0 } else { o.0 }),
+            (o, n) => o.or(n).map(|(w, _)| w),
+        }
     }
 
     /// Removes inactive leaves upwards from `id`, never the root or the best goal node.
@@ -169,12 +180,9 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for 
         let control = self.system().sample_control(rng);
         let from = self.tree().state(parent);
         let state = self.search.problem.propagate_valid(from, &control)?;
-        Some(Proposal {
-            parent,
-            parent_generation: self.tree().node(parent).generation,
-            state,
-            control,
-        })
+        let hint =
+            Hint { nearest: self.near_witness(&state, 0).map(|(w, _)| w as u32), known: self.witnesses.len() as u32 };
+        Some(Proposal { parent, parent_generation: self.tree().node(parent).generation, state, control, hint })
     }
 
     fn apply(&mut self, p: Proposal<NX, NU>) {
@@ -184,7 +192,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for 
         let edge = self.search.edge_cost(self.tree().state(p.parent), &p.state);
         let cost = self.tree().cost(p.parent) + edge;
         // IsNodeLocallyBest: a new witness region, or cheaper than its representative.
-        let w = match self.near_witness(&p.state) {
+        let w = match self.near_witness_now(&p.state, p.hint.nearest, p.hint.known as usize) {
             Some(w) => w,
             None => self.add_witness(p.state, None),
         };
@@ -210,9 +218,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for 
     }
 }
 
-impl<const NX: usize, const NU: usize, S: System<NX, NU>> PlannerCore<NX, NU, S>
-    for Sst<NX, NU, S>
-{
+impl<const NX: usize, const NU: usize, S: System<NX, NU>> PlannerCore<NX, NU, S> for Sst<NX, NU, S> {
     const KIND: PlannerKind = PlannerKind::Sst;
 
     fn after_reroot(&mut self, map: &[Option<NodeId>]) {

@@ -42,12 +42,7 @@ impl<const NX: usize, const NU: usize> Tree<NX, NU> {
             generation: 0,
             alive: true,
         };
-        Tree {
-            nodes: vec![node],
-            free: Vec::new(),
-            root: 0,
-            alive: 1,
-        }
+        Tree { nodes: vec![node], free: Vec::new(), root: 0, alive: 1 }
     }
 
     pub fn root(&self) -> NodeId {
@@ -92,10 +87,7 @@ impl<const NX: usize, const NU: usize> Tree<NX, NU> {
     }
 
     /// The children of a node with their edge controls (what the optimiser targets).
-    pub fn children(
-        &self,
-        id: NodeId,
-    ) -> impl Iterator<Item = (NodeId, &State<NX>, &Control<NU>)> + '_ {
+    pub fn children(&self, id: NodeId) -> impl Iterator<Item = (NodeId, &State<NX>, &Control<NU>)> + '_ {
         self.nodes[id as usize].children.iter().map(move |&c| {
             let n = &self.nodes[c as usize];
             (c, &n.state, &n.control)
@@ -104,11 +96,7 @@ impl<const NX: usize, const NU: usize> Tree<NX, NU> {
 
     /// Live node ids in slot order.
     pub fn ids(&self) -> impl Iterator<Item = NodeId> + '_ {
-        self.nodes
-            .iter()
-            .enumerate()
-            .filter(|(_, n)| n.alive)
-            .map(|(i, _)| i as NodeId)
+        self.nodes.iter().enumerate().filter(|(_, n)| n.alive).map(|(i, _)| i as NodeId)
     }
 
     /// Capacity of the arena (highest slot + 1): the size per-slot side tables need.
@@ -117,13 +105,7 @@ impl<const NX: usize, const NU: usize> Tree<NX, NU> {
     }
 
     /// Adds a child of `parent` reached by `control`; its cost is the parent's plus `edge_cost`.
-    pub fn add(
-        &mut self,
-        parent: NodeId,
-        state: State<NX>,
-        control: Control<NU>,
-        edge_cost: f64,
-    ) -> NodeId {
+    pub fn add(&mut self, parent: NodeId, state: State<NX>, control: Control<NU>, edge_cost: f64) -> NodeId {
         debug_assert!(self.contains(parent));
         let cost = self.nodes[parent as usize].cost + edge_cost;
         let id = match self.free.pop() {
@@ -158,20 +140,14 @@ impl<const NX: usize, const NU: usize> Tree<NX, NU> {
     /// Removes a leaf (not the root) and returns its parent.
     pub fn remove_leaf(&mut self, id: NodeId) -> NodeId {
         let n = &mut self.nodes[id as usize];
-        assert!(
-            n.alive && n.children.is_empty() && n.parent.is_some(),
-            "remove_leaf on a non-leaf"
-        );
+        assert!(n.alive && n.children.is_empty() && n.parent.is_some(), "remove_leaf on a non-leaf");
         let parent = n.parent.take().expect("checked above");
         n.alive = false;
         n.generation = n.generation.wrapping_add(1);
         self.free.push(id);
         self.alive -= 1;
         let siblings = &mut self.nodes[parent as usize].children;
-        let at = siblings
-            .iter()
-            .position(|&c| c == id)
-            .expect("a child is in its parent's list");
+        let at = siblings.iter().position(|&c| c == id).expect("a child is in its parent's list");
         siblings.remove(at); // keep order: determinism of child iteration
         parent
     }
@@ -232,24 +208,13 @@ impl<const NX: usize, const NU: usize> Tree<NX, NU> {
             map[o as usize] = Some(new_id);
             let on = &mut old[o as usize];
             let children = std::mem::take(&mut on.children);
-            let (parent, cost) = match on
-                .parent
-                .and_then(|p| map[p as usize])
-                .filter(|_| o != new_root)
-            {
-                Some(p) => (
-                    Some(p),
-                    nodes[p as usize].cost + edge_cost(&nodes[p as usize].state, &on.state),
-                ),
+            let (parent, cost) = match on.parent.and_then(|p| map[p as usize]).filter(|_| o != new_root) {
+                Some(p) => (Some(p), nodes[p as usize].cost + edge_cost(&nodes[p as usize].state, &on.state)),
                 None => (None, 0.0),
             };
             nodes.push(Node {
                 state: on.state,
-                control: if parent.is_some() {
-                    on.control
-                } else {
-                    Control::<NU>::zeros()
-                },
+                control: if parent.is_some() { on.control } else { Control::<NU>::zeros() },
                 parent,
                 children: Vec::with_capacity(children.len()),
                 cost,

@@ -7,10 +7,14 @@ use std::process::ExitCode;
 pub enum BenchCommand {
     /// Wall time of the recovery optimiser (car, c = 1) against b, on 1 and 2 threads.
     Optimiser(crate::bench_optimiser::OptimiserBenchArgs),
+    /// Every planner on every shipped scene over several seeds: iteration rate, time to
+    /// first solution, cost at 1, 5, 10 and 20 s (medians), beside the OMPL anchors.
+    Planners(crate::bench_planners::PlannerBenchArgs),
 }
 
 pub fn run(cmd: BenchCommand) -> Result<ExitCode> {
     match cmd {
         BenchCommand::Optimiser(a) => crate::bench_optimiser::run(a),
+        BenchCommand::Planners(a) => crate::bench_planners::run(a),
     }
 }

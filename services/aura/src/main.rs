@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 mod bench;
 mod bench_optimiser;
+mod bench_planners;
 mod experiment;
 mod plan;
 mod plan_svg;
@@ -26,7 +27,7 @@ enum Command {
         #[command(subcommand)]
         command: experiment::ExperimentCommand,
     },
-    /// Benchmarks (the recovery optimiser).
+    /// Benchmarks: the planners, the recovery optimiser.
     Bench {
         #[command(subcommand)]
         command: bench::BenchCommand,

@@ -1,0 +1,175 @@
+//! `aura bench planners`: the planner benchmark of the README.
+use anyhow::{Context, Result};
+use aura_model::{Scene, System, SystemVisitor};
+use aura_planning::planner::build;
+use aura_planning::record::{run_recorded, Limit, RunRecord};
+use aura_planning::{PlannerKind, PlannerSettings, Problem};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Debug, Args)]
+pub struct PlannerBenchArgs {
+    /// Scenes to run (default: the two shipped scenes).
+    #[arg(long, num_args = 1..)]
+    pub scenes: Vec<PathBuf>,
+    /// Seeds per planner and scene (seeds 1..=N).
+    #[arg(long, default_value_t = 8)]
+    pub seeds: u64,
+    /// Seconds per run.
+    #[arg(long, default_value_t = 20.0)]
+    pub time: f64,
+    /// Batch size of the parallel SST variant.
+    #[arg(long, default_value_t = 256)]
+    pub batch: usize,
+    /// Where the raw results (one JSON line per run) and the table go.
+    #[arg(long, default_value = "results/bench_planners")]
+    pub out: PathBuf,
+}
+
+/// One benchmarked configuration.
+#[derive(Debug, Clone, Copy)]
+struct Variant {
+    label: &'static str,
+    kind: PlannerKind,
+    batch: usize,
+    parallel: bool,
+}
+
+/// OMPL 1.5.2 control::SST on these scenes, single thread, 20 s runs, 8 seeds, measured on
+/// this machine type by the issue's author: (iterations/s, first solution s, cost at 5,
+/// 10, 20 s), medians.
+const OMPL_SST: [(&str, f64, f64, [f64; 3]); 2] =
+    [("car_two_routes", 10_800.0, 1.33, [17.8, 17.5, 15.8]), ("di_boxes", 7_500.0, 1.23, [9.2, 8.6, 7.6])];
+
+pub fn run(args: PlannerBenchArgs) -> Result<ExitCode> {
+    anyhow::ensure!(args.seeds >= 1 && args.time > 0.0, "--seeds and --time must be positive");
+    let scenes = if args.scenes.is_empty() {
+        vec![PathBuf::from("config/scenes/car_two_routes.toml"), PathBuf::from("config/scenes/di_boxes.toml")]
+    } else {
+        args.scenes.clone()
+    };
+    let variants = [
+        Variant { label: "sst", kind: PlannerKind::Sst, batch: 1, parallel: false },
+        Variant { label: "sst-parallel", kind: PlannerKind::Sst, batch: args.batch, parallel: true },
+        Variant { label: "ao-rrt", kind: PlannerKind::AoRrt, batch: 1, parallel: false },
+        Variant { label: "ao-est", kind: PlannerKind::AoEst, batch: 1, parallel: false },
+    ];
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    let raw_path = args.out.join("raw.jsonl");
+    let mut raw = std::fs::File::create(&raw_path).with_context(|| format!("cannot write {}", raw_path.display()))?;
+    let total = scenes.len() as u64 * variants.len() as u64 * args.seeds;
+    let bar = ProgressBar::new(total);
+    bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {msg} (eta {eta})").expect("template"));
+    let mut rows = Vec::new();
+    for path in &scenes {
+        let scene = Scene::load(path)?;
+        for v in variants {
+            let mut records = Vec::new();
+            for seed in 1..=args.seeds {
+                bar.set_message(format!("{} {} seed {seed}", scene.name, v.label));
+                let r = scene.visit(OneRun { v, seed, seconds: args.time });
+                let line = serde_json::json!({"scene": scene.name, "planner": v.label, "seed": seed, "batch": v.batch,
+                    "parallel": v.parallel, "seconds_limit": args.time, "record": r});
+                writeln!(raw, "{line}")?;
+                records.push(r);
+                bar.inc(1);
+            }
+            rows.push(Row::from_records(&scene.name, v.label, &records));
+        }
+    }
+    bar.finish_and_clear();
+    let table = render(&rows, args.seeds, args.time);
+    print!("{table}");
+    std::fs::write(args.out.join("table.md"), &table)?;
+    println!("raw results: {}", raw_path.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+struct OneRun {
+    v: Variant,
+    seed: u64,
+    seconds: f64,
+}
+
+impl SystemVisitor for OneRun {
+    type Output = RunRecord;
+    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) -> RunRecord {
+        let settings =
+            PlannerSettings { seed: self.seed, batch: self.v.batch, parallel: self.v.parallel, ..Default::default() };
+        let mut p = build(self.v.kind, Problem::from_scene(system, scene), settings);
+        run_recorded(p.as_mut(), Limit { seconds: Some(self.seconds), iterations: None }, |_, _, _| {})
+    }
+}
+
+struct Row {
+    scene: String,
+    planner: &'static str,
+    rate: f64,
+    first: Option<f64>,
+    solved: usize,
+    runs: usize,
+    cost_at: [Option<f64>; 4],
+}
+
+/// Median of the values, `None` if fewer than half the runs have one (an unsolved run
+/// counts as +∞, as OMPL's benchmark tools do).
+fn median_with_failures(values: &[Option<f64>]) -> Option<f64> {
+    let mut v: Vec<f64> = values.iter().map(|x| x.unwrap_or(f64::INFINITY)).collect();
+    v.sort_by(f64::total_cmp);
+    let m = if v.len() % 2 == 1 { v[v.len() / 2] } else { 0.5 * (v[v.len() / 2 - 1] + v[v.len() / 2]) };
+    m.is_finite().then_some(m)
+}
+
+impl Row {
+    fn from_records(scene: &str, planner: &'static str, rs: &[RunRecord]) -> Row {
+        let cost_at = |t: f64| {
+            median_with_failures(
+                &rs.iter().map(|r| r.cost_at.iter().find(|(c, _)| *c == t).and_then(|(_, v)| *v)).collect::<Vec<_>>(),
+            )
+        };
+        Row {
+            scene: scene.to_string(),
+            planner,
+            rate: median_with_failures(&rs.iter().map(|r| Some(r.iterations_per_second)).collect::<Vec<_>>())
+                .unwrap_or(0.0),
+            first: median_with_failures(&rs.iter().map(|r| r.first_solution_s).collect::<Vec<_>>()),
+            solved: rs.iter().filter(|r| r.cost.is_some()).count(),
+            runs: rs.len(),
+            cost_at: [cost_at(1.0), cost_at(5.0), cost_at(10.0), cost_at(20.0)],
+        }
+    }
+}
+
+fn fmt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("—".into(), |x| format!("{x:.digits$}"))
+}
+
+fn render(rows: &[Row], seeds: u64, time: f64) -> String {
+    let mut s = format!(
+        "Medians over {seeds} seeds, {time} s per run (an unsolved run counts as ∞).\n\n\
+         | scene | planner | iterations/s | × OMPL rate | first solution (s) | solved | cost at 1 s | cost at 5 s | cost at 10 s | cost at 20 s | OMPL cost at 5 / 10 / 20 s |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|\n"
+    );
+    for r in rows {
+        let ompl = OMPL_SST.iter().find(|o| o.0 == r.scene);
+        s += &format!(
+            "| {} | {} | {:.0} | {} | {} | {}/{} | {} | {} | {} | {} | {} |\n",
+            r.scene,
+            r.planner,
+            r.rate,
+            ompl.map_or("—".into(), |o| format!("{:.1}×", r.rate / o.1)),
+            fmt(r.first, 2),
+            r.solved,
+            r.runs,
+            fmt(r.cost_at[0], 2),
+            fmt(r.cost_at[1], 2),
+            fmt(r.cost_at[2], 2),
+            fmt(r.cost_at[3], 2),
+            ompl.map_or("—".into(), |o| format!("{} / {} / {} (first {} s)", o.3[0], o.3[1], o.3[2], o.2)),
+        );
+    }
+    s
+}
