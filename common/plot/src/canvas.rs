@@ -31,10 +31,7 @@ impl Rect {
         }
         r.map(|b| {
             let (w, h) = (b.x1 - b.x0, b.y1 - b.y0);
-            let (dx, dy) = (
-                if w > 0.0 { 0.0 } else { 0.5 },
-                if h > 0.0 { 0.0 } else { 0.5 },
-            );
+            let (dx, dy) = (if w > 0.0 { 0.0 } else { 0.5 }, if h > 0.0 { 0.0 } else { 0.5 });
             Rect::new(b.x0 - dx, b.y0 - dy, b.x1 + dx, b.y1 + dy)
         })
     }
@@ -102,19 +99,13 @@ impl Canvas {
 
     /// Pixels per world unit along x and y.
     pub fn scale(&self) -> (f64, f64) {
-        (
-            self.area.width() / self.world.width(),
-            self.area.height() / self.world.height(),
-        )
+        (self.area.width() / self.world.width(), self.area.height() / self.world.height())
     }
 
     /// The pixel position of a world point.
     pub fn px(&self, x: f64, y: f64) -> (f64, f64) {
         let (sx, sy) = self.scale();
-        (
-            self.area.x0 + (x - self.world.x0) * sx,
-            self.area.y1 - (y - self.world.y0) * sy,
-        )
+        (self.area.x0 + (x - self.world.x0) * sx, self.area.y1 - (y - self.world.y0) * sy)
     }
 
     pub fn line(&mut self, a: (f64, f64), b: (f64, f64), style: &Style) {
@@ -151,12 +142,7 @@ impl Canvas {
         if pts.is_empty() {
             return;
         }
-        let _ = writeln!(
-            self.body,
-            r#"<{tag} points="{}"{}/>"#,
-            pts.join(" "),
-            style.attrs()
-        );
+        let _ = writeln!(self.body, r#"<{tag} points="{}"{}/>"#, pts.join(" "), style.attrs());
     }
 
     /// A circle of world radius `r` (scaled along x).
@@ -168,23 +154,14 @@ impl Canvas {
     /// A circle of `r_px` pixels at a world point (a marker).
     pub fn dot(&mut self, c: (f64, f64), r_px: f64, style: &Style) {
         let p = self.px(c.0, c.1);
-        let _ = writeln!(
-            self.body,
-            r#"<circle cx="{}" cy="{}" r="{}"{}/>"#,
-            fmt(p.0),
-            fmt(p.1),
-            fmt(r_px),
-            style.attrs()
-        );
+        let _ =
+            writeln!(self.body, r#"<circle cx="{}" cy="{}" r="{}"{}/>"#, fmt(p.0), fmt(p.1), fmt(r_px), style.attrs());
     }
 
     /// A rectangle between two world corners.
     pub fn rect(&mut self, min: (f64, f64), max: (f64, f64), style: &Style) {
         let (a, b) = (self.px(min.0, min.1), self.px(max.0, max.1));
-        self.rect_px(
-            Rect::new(a.0.min(b.0), a.1.min(b.1), a.0.max(b.0), a.1.max(b.1)),
-            style,
-        );
+        self.rect_px(Rect::new(a.0.min(b.0), a.1.min(b.1), a.0.max(b.0), a.1.max(b.1)), style);
     }
 
     /// A rectangle in pixels.
@@ -214,20 +191,11 @@ impl Canvas {
             Anchor::End => "end",
         };
         let rotate = if style.rotate != 0.0 {
-            format!(
-                r#" transform="rotate({} {} {})""#,
-                fmt(style.rotate),
-                fmt(p.0),
-                fmt(p.1)
-            )
+            format!(r#" transform="rotate({} {} {})""#, fmt(style.rotate), fmt(p.0), fmt(p.1))
         } else {
             String::new()
         };
-        let weight = if style.bold {
-            r#" font-weight="bold""#
-        } else {
-            ""
-        };
+        let weight = if style.bold { r#" font-weight="bold""# } else { "" };
         let _ = writeln!(
             self.body,
             r#"<text x="{}" y="{}" font-size="{}" fill="{}" text-anchor="{anchor}"{weight}{rotate}>{}</text>"#,
@@ -241,13 +209,7 @@ impl Canvas {
 
     /// A frame around the plot area with ticks at world positions (value, label) and axis
     /// labels.
-    pub fn axes(
-        &mut self,
-        x_ticks: &[(f64, String)],
-        y_ticks: &[(f64, String)],
-        x_label: &str,
-        y_label: &str,
-    ) {
+    pub fn axes(&mut self, x_ticks: &[(f64, String)], y_ticks: &[(f64, String)], x_label: &str, y_label: &str) {
         let a = self.area;
         let grid = Style::stroke("#ddd", 0.8);
         let ink = Style::stroke("#444", 1.0);
@@ -256,30 +218,18 @@ impl Canvas {
             let x = self.px(*v, 0.0).0;
             self.raw_line((x, a.y0), (x, a.y1), &grid);
             self.raw_line((x, a.y1), (x, a.y1 + 5.0), &ink);
-            self.text_px(
-                (x, a.y1 + 18.0),
-                label,
-                &small.clone().anchored(Anchor::Middle),
-            );
+            self.text_px((x, a.y1 + 18.0), label, &small.clone().anchored(Anchor::Middle));
         }
         for (v, label) in y_ticks {
             let y = self.px(0.0, *v).1;
             self.raw_line((a.x0, y), (a.x1, y), &grid);
             self.raw_line((a.x0 - 5.0, y), (a.x0, y), &ink);
-            self.text_px(
-                (a.x0 - 8.0, y + 4.0),
-                label,
-                &small.clone().anchored(Anchor::End),
-            );
+            self.text_px((a.x0 - 8.0, y + 4.0), label, &small.clone().anchored(Anchor::End));
         }
         self.rect_px(a, &ink);
         let label = TextStyle::sized(13.0).anchored(Anchor::Middle);
         self.text_px((0.5 * (a.x0 + a.x1), a.y1 + 40.0), x_label, &label);
-        self.text_px(
-            (a.x0 - 58.0, 0.5 * (a.y0 + a.y1)),
-            y_label,
-            &label.rotated(-90.0),
-        );
+        self.text_px((a.x0 - 58.0, 0.5 * (a.y0 + a.y1)), y_label, &label.rotated(-90.0));
     }
 
     /// [`Canvas::axes`] with nice linear ticks over the world box on show.
@@ -288,9 +238,7 @@ impl Canvas {
         let ticks = |lo: f64, hi: f64| {
             let t = nice_ticks(lo, hi, 6);
             let step = if t.len() > 1 { t[1] - t[0] } else { hi - lo };
-            t.into_iter()
-                .map(|v| (v, format_tick(v, step)))
-                .collect::<Vec<_>>()
+            t.into_iter().map(|v| (v, format_tick(v, step))).collect::<Vec<_>>()
         };
         let (xt, yt) = (ticks(w.x0, w.x1), ticks(w.y0, w.y1));
         self.axes(&xt, &yt, x_label, y_label);
@@ -342,10 +290,7 @@ mod tests {
     #[test]
     fn world_maps_onto_the_area_with_y_up() {
         let mut c = Canvas::new(200.0, 100.0);
-        c.set_view(
-            Rect::new(-1.0, 0.0, 1.0, 10.0),
-            Rect::new(10.0, 10.0, 190.0, 90.0),
-        );
+        c.set_view(Rect::new(-1.0, 0.0, 1.0, 10.0), Rect::new(10.0, 10.0, 190.0, 90.0));
         assert_eq!(c.px(-1.0, 0.0), (10.0, 90.0));
         assert_eq!(c.px(1.0, 10.0), (190.0, 10.0));
         assert_eq!(c.px(0.0, 5.0), (100.0, 50.0));
@@ -363,21 +308,10 @@ mod tests {
     #[test]
     fn shapes_and_text_become_svg_elements() {
         let mut c = Canvas::new(100.0, 100.0);
-        c.line(
-            (0.0, 0.0),
-            (100.0, 100.0),
-            &Style::stroke("red", 1.5).dashed("4 2"),
-        );
-        c.polyline(
-            &[(0.0, 0.0), (50.0, 10.0), (f64::NAN, 1.0)],
-            &Style::stroke("blue", 1.0),
-        );
+        c.line((0.0, 0.0), (100.0, 100.0), &Style::stroke("red", 1.5).dashed("4 2"));
+        c.polyline(&[(0.0, 0.0), (50.0, 10.0), (f64::NAN, 1.0)], &Style::stroke("blue", 1.0));
         c.circle((50.0, 50.0), 5.0, &Style::fill("green").with_opacity(0.5));
-        c.rect(
-            (10.0, 10.0),
-            (20.0, 30.0),
-            &Style::stroke("k", 1.0).with_fill("#eee"),
-        );
+        c.rect((10.0, 10.0), (20.0, 30.0), &Style::stroke("k", 1.0).with_fill("#eee"));
         c.text((5.0, 5.0), "a < b & \"c\"", &TextStyle::default().bold());
         c.linear_axes("x", "y");
         let svg = c.finish();
@@ -385,9 +319,7 @@ mod tests {
         assert!(svg.trim_end().ends_with("</svg>"));
         assert!(svg.contains(r#"<line x1="0" y1="100" x2="100" y2="0" stroke="red" stroke-width="1.5" fill="none" stroke-dasharray="4 2"/>"#));
         assert!(svg.contains(r#"<polyline points="0,100 50,90" stroke="blue""#));
-        assert!(svg.contains(
-            r#"<circle cx="50" cy="50" r="5" stroke="none" fill="green" opacity="0.5"/>"#
-        ));
+        assert!(svg.contains(r#"<circle cx="50" cy="50" r="5" stroke="none" fill="green" opacity="0.5"/>"#));
         assert!(svg.contains(r#"<rect x="10" y="70" width="10" height="20""#));
         assert!(svg.contains("a &lt; b &amp; &quot;c&quot;</text>"));
         assert_eq!(svg.matches("<text").count(), svg.matches("</text>").count());
@@ -397,10 +329,7 @@ mod tests {
     fn bounding_boxes_skip_non_finite_points() {
         let r = Rect::around([(1.0, 2.0), (f64::NAN, 0.0), (3.0, -1.0)]).unwrap();
         assert_eq!(r, Rect::new(1.0, -1.0, 3.0, 2.0));
-        assert_eq!(
-            Rect::around([(1.0, 1.0)]).unwrap(),
-            Rect::new(0.5, 0.5, 1.5, 1.5)
-        );
+        assert_eq!(Rect::around([(1.0, 1.0)]).unwrap(), Rect::new(0.5, 0.5, 1.5, 1.5));
         assert!(Rect::around(std::iter::empty()).is_none());
     }
 }

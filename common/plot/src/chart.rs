@@ -34,13 +34,7 @@ pub struct Series {
 
 impl Series {
     pub fn new(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
-        Series {
-            name: name.into(),
-            points,
-            color: None,
-            markers: true,
-            dash: None,
-        }
+        Series { name: name.into(), points, color: None, markers: true, dash: None }
     }
 
     pub fn with_color(mut self, color: &str) -> Self {
@@ -75,11 +69,7 @@ pub struct LineChart {
 }
 
 impl LineChart {
-    pub fn new(
-        title: impl Into<String>,
-        x_label: impl Into<String>,
-        y_label: impl Into<String>,
-    ) -> Self {
+    pub fn new(title: impl Into<String>, x_label: impl Into<String>, y_label: impl Into<String>) -> Self {
         LineChart {
             title: title.into(),
             x_label: x_label.into(),
@@ -111,16 +101,8 @@ impl LineChart {
     /// The chart as an SVG document of `width` × `height` pixels.
     pub fn to_svg(&self, width: f64, height: f64) -> String {
         let (xs, ys) = (self.x_scale, self.y_scale);
-        let mapped: Vec<Vec<(f64, f64)>> = self
-            .series
-            .iter()
-            .map(|s| {
-                s.points
-                    .iter()
-                    .map(|&(x, y)| (xs.map(x), ys.map(y)))
-                    .collect()
-            })
-            .collect();
+        let mapped: Vec<Vec<(f64, f64)>> =
+            self.series.iter().map(|s| s.points.iter().map(|&(x, y)| (xs.map(x), ys.map(y))).collect()).collect();
         let refs: Vec<f64> = self.references.iter().map(|r| ys.map(r.0)).collect();
         let mut all: Vec<(f64, f64)> = mapped.iter().flatten().copied().collect();
         if let Some(&(x, _)) = all.first() {
@@ -142,7 +124,10 @@ impl LineChart {
         world.x1 += pad_x;
 
         let mut c = Canvas::new(width, height);
-        let area = Rect::new(80.0, 40.0, width - 190.0, height - 60.0);
+        // The legend sits right of the plot, as wide as its longest name (≈ 7 px a glyph).
+        let longest = self.series.iter().map(|s| s.name.chars().count()).max().unwrap_or(0);
+        let legend = 60.0 + 7.0 * longest as f64;
+        let area = Rect::new(80.0, 40.0, width - legend, height - 60.0);
         c.set_view(world, area);
         let xt = ticks(xs, world.x0, world.x1);
         let yt = ticks(ys, world.y0, world.y1);
@@ -160,17 +145,10 @@ impl LineChart {
             let style = Style::stroke("#888", 1.2).dashed("6 4");
             c.line((world.x0, *y), (world.x1, *y), &style);
             let p = c.px(world.x1, *y);
-            c.text_px(
-                (p.0 - 4.0, p.1 - 4.0 - 12.0 * i as f64),
-                label,
-                &TextStyle::sized(11.0).anchored(Anchor::End),
-            );
+            c.text_px((p.0 - 4.0, p.1 - 4.0 - 12.0 * i as f64), label, &TextStyle::sized(11.0).anchored(Anchor::End));
         }
         for (i, (s, pts)) in self.series.iter().zip(&mapped).enumerate() {
-            let color = s
-                .color
-                .clone()
-                .unwrap_or_else(|| PALETTE[i % PALETTE.len()].to_string());
+            let color = s.color.clone().unwrap_or_else(|| PALETTE[i % PALETTE.len()].to_string());
             let mut style = Style::stroke(&color, 2.0);
             style.dash = s.dash.clone();
             c.polyline(pts, &style);
@@ -197,10 +175,7 @@ impl LineChart {
 fn invert(c: &Canvas, px: f64, py: f64) -> (f64, f64) {
     let (world, area) = c.view();
     let (sx, sy) = c.scale();
-    (
-        world.x0 + (px - area.x0) / sx,
-        world.y0 + (area.y1 - py) / sy,
-    )
+    (world.x0 + (px - area.x0) / sx, world.y0 + (area.y1 - py) / sy)
 }
 
 /// Tick positions in mapped units with labels in data units.
@@ -208,17 +183,12 @@ fn ticks(scale: Scale, lo: f64, hi: f64) -> Vec<(f64, String)> {
     match scale {
         Scale::Linear => {
             let t = nice_ticks(lo, hi, 6);
-            let step = if t.len() > 1 {
-                t[1] - t[0]
-            } else {
-                (hi - lo).abs()
-            };
+            let step = if t.len() > 1 { t[1] - t[0] } else { (hi - lo).abs() };
             t.into_iter().map(|v| (v, format_tick(v, step))).collect()
         }
-        Scale::Log10 => log_ticks(10f64.powf(lo), 10f64.powf(hi))
-            .into_iter()
-            .map(|v| (v.log10(), format_tick(v, v)))
-            .collect(),
+        Scale::Log10 => {
+            log_ticks(10f64.powf(lo), 10f64.powf(hi)).into_iter().map(|v| (v.log10(), format_tick(v, v))).collect()
+        }
     }
 }
 
@@ -229,13 +199,8 @@ mod tests {
     #[test]
     fn chart_has_title_legend_lines_and_reference() {
         let svg = LineChart::new("Error per step", "step", "error")
-            .with_series(Series::new(
-                "AURA",
-                vec![(1.0, 0.01), (2.0, 0.015), (3.0, 0.02)],
-            ))
-            .with_series(
-                Series::new("open loop", vec![(1.0, 0.02), (2.0, 0.05), (3.0, 0.09)]).dashed("5 3"),
-            )
+            .with_series(Series::new("AURA", vec![(1.0, 0.01), (2.0, 0.015), (3.0, 0.02)]))
+            .with_series(Series::new("open loop", vec![(1.0, 0.02), (2.0, 0.05), (3.0, 0.09)]).dashed("5 3"))
             .with_reference(0.05, "paper")
             .to_svg(640.0, 400.0);
         assert!(svg.contains(">Error per step</text>"));
@@ -245,13 +210,8 @@ mod tests {
         assert!(svg.contains(r#"stroke-dasharray="5 3""#));
         // Identical input, identical bytes.
         let again = LineChart::new("Error per step", "step", "error")
-            .with_series(Series::new(
-                "AURA",
-                vec![(1.0, 0.01), (2.0, 0.015), (3.0, 0.02)],
-            ))
-            .with_series(
-                Series::new("open loop", vec![(1.0, 0.02), (2.0, 0.05), (3.0, 0.09)]).dashed("5 3"),
-            )
+            .with_series(Series::new("AURA", vec![(1.0, 0.01), (2.0, 0.015), (3.0, 0.02)]))
+            .with_series(Series::new("open loop", vec![(1.0, 0.02), (2.0, 0.05), (3.0, 0.09)]).dashed("5 3"))
             .with_reference(0.05, "paper")
             .to_svg(640.0, 400.0);
         assert_eq!(svg, again);
@@ -261,10 +221,7 @@ mod tests {
     fn log_axes_label_data_values() {
         let svg = LineChart::new("t", "b", "ms")
             .log_log()
-            .with_series(Series::new(
-                "1 thread",
-                vec![(1000.0, 2.0), (40000.0, 80.0), (0.0, 1.0)],
-            ))
+            .with_series(Series::new("1 thread", vec![(1000.0, 2.0), (40000.0, 80.0), (0.0, 1.0)]))
             .to_svg(640.0, 400.0);
         assert!(svg.contains(">1000</text>") && svg.contains(">10000</text>"));
         assert!(svg.contains(">10</text>"));

@@ -2,9 +2,7 @@
 use std::fmt::Write;
 
 /// A colour cycle for series (colour-blind friendly, after Okabe & Ito).
-pub const PALETTE: [&str; 6] = [
-    "#0072b2", "#d55e00", "#009e73", "#cc79a7", "#e69f00", "#56b4e9",
-];
+pub const PALETTE: [&str; 6] = ["#0072b2", "#d55e00", "#009e73", "#cc79a7", "#e69f00", "#56b4e9"];
 
 /// Stroke and fill of a shape. `None` means no stroke or no fill.
 #[derive(Debug, Clone, PartialEq)]
@@ -20,24 +18,12 @@ pub struct Style {
 impl Style {
     /// A line of colour `color` and width `width` pixels, no fill.
     pub fn stroke(color: &str, width: f64) -> Self {
-        Style {
-            stroke: Some(color.into()),
-            stroke_width: width,
-            fill: None,
-            opacity: 1.0,
-            dash: None,
-        }
+        Style { stroke: Some(color.into()), stroke_width: width, fill: None, opacity: 1.0, dash: None }
     }
 
     /// A filled shape without outline.
     pub fn fill(color: &str) -> Self {
-        Style {
-            stroke: None,
-            stroke_width: 0.0,
-            fill: Some(color.into()),
-            opacity: 1.0,
-            dash: None,
-        }
+        Style { stroke: None, stroke_width: 0.0, fill: Some(color.into()), opacity: 1.0, dash: None }
     }
 
     /// Adds a fill to a stroked style.
@@ -61,12 +47,7 @@ impl Style {
         let mut s = String::new();
         match &self.stroke {
             Some(c) => {
-                let _ = write!(
-                    s,
-                    r#" stroke="{}" stroke-width="{}""#,
-                    c,
-                    fmt(self.stroke_width)
-                );
+                let _ = write!(s, r#" stroke="{}" stroke-width="{}""#, c, fmt(self.stroke_width));
             }
             None => s.push_str(r#" stroke="none""#),
         }
@@ -102,22 +83,13 @@ pub struct TextStyle {
 
 impl Default for TextStyle {
     fn default() -> Self {
-        TextStyle {
-            size: 12.0,
-            color: "#222".into(),
-            anchor: Anchor::Start,
-            rotate: 0.0,
-            bold: false,
-        }
+        TextStyle { size: 12.0, color: "#222".into(), anchor: Anchor::Start, rotate: 0.0, bold: false }
     }
 }
 
 impl TextStyle {
     pub fn sized(size: f64) -> Self {
-        TextStyle {
-            size,
-            ..Default::default()
-        }
+        TextStyle { size, ..Default::default() }
     }
 
     pub fn anchored(mut self, anchor: Anchor) -> Self {

@@ -28,17 +28,13 @@ fn nice_step(raw: f64) -> f64 {
 }
 
 /// Ticks at 1, 2 and 5 × 10ᵏ inside [lo, hi] (both > 0), for a log axis; only powers of
-/// ten where the range spans more than two decades.
+/// ten where the range spans more than two and a half decades.
 pub fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
     if !(lo > 0.0 && hi > lo) {
         return vec![lo];
     }
     let (k0, k1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
-    let mults: &[f64] = if k1 - k0 > 2 {
-        &[1.0]
-    } else {
-        &[1.0, 2.0, 5.0]
-    };
+    let mults: &[f64] = if (hi / lo).log10() > 2.5 { &[1.0] } else { &[1.0, 2.0, 5.0] };
     let mut out = Vec::new();
     for k in k0..=k1 {
         for m in mults {
@@ -60,11 +56,7 @@ pub fn format_tick(v: f64, step: f64) -> String {
     if !(1e-4..1e6).contains(&a) {
         return format!("{v:e}");
     }
-    let decimals = if step > 0.0 {
-        (-step.log10().floor()).max(0.0) as usize
-    } else {
-        3
-    };
+    let decimals = if step > 0.0 { (-step.log10().floor()).max(0.0) as usize } else { 3 };
     let s = format!("{:.*}", decimals.min(8), v);
     if s.contains('.') {
         s.trim_end_matches('0').trim_end_matches('.').to_string()
@@ -79,17 +71,11 @@ mod tests {
 
     #[test]
     fn ticks_are_nice_and_inside() {
-        assert_eq!(
-            nice_ticks(0.0, 1.0, 5),
-            vec![0.0, 0.2, 0.4, 0.6000000000000001, 0.8, 1.0]
-        );
+        assert_eq!(nice_ticks(0.0, 1.0, 5), vec![0.0, 0.2, 0.4, 0.6000000000000001, 0.8, 1.0]);
         assert_eq!(nice_ticks(-3.3, 7.9, 5), vec![0.0, 5.0]);
         assert_eq!(nice_ticks(-3.3, 7.9, 10), vec![-2.0, 0.0, 2.0, 4.0, 6.0]);
         assert_eq!(nice_ticks(1.0, 1.0, 5), vec![1.0]);
-        assert_eq!(
-            log_ticks(0.001, 0.1),
-            vec![0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1]
-        );
+        assert_eq!(log_ticks(0.001, 0.1), vec![0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1]);
         assert_eq!(log_ticks(1.0, 1e4), vec![1.0, 10.0, 100.0, 1000.0, 10000.0]);
     }
 

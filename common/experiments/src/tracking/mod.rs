@@ -22,8 +22,7 @@ mod trial;
 use crate::stats::{mean, std_dev};
 use aura_model::{Scene, System, SystemSpec};
 use aura_optimise::{
-    AdamSettings, CarLoss, OptimiseError, OptimiserSettings, RecoveryOptimiser, SquaredEuclidean,
-    TerminalLoss,
+    AdamSettings, CarLoss, OptimiseError, OptimiserSettings, RecoveryOptimiser, SquaredEuclidean, TerminalLoss,
 };
 use rayon::prelude::*;
 use serde::Serialize;
@@ -75,17 +74,9 @@ pub enum TrackingError {
     #[error("bad experiment settings: {0}")]
     Config(String),
     #[error("trial {trial}: no valid reference trajectory of {steps} steps found in scene `{scene}` after {attempts} attempts")]
-    NoReference {
-        trial: usize,
-        steps: usize,
-        scene: String,
-        attempts: usize,
-    },
+    NoReference { trial: usize, steps: usize, scene: String, attempts: usize },
     #[error("cannot write {}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    Io { path: PathBuf, source: std::io::Error },
 }
 
 /// The settings a result was obtained with (written next to it).
@@ -112,6 +103,7 @@ pub struct PerStep {
     pub step: Vec<usize>,
     pub aura_mean_error: Vec<f64>,
     pub open_loop_mean_error: Vec<f64>,
+    pub oracle_mean_error: Vec<f64>,
 }
 
 /// The paper's numbers for the same row of its table, for comparison.
@@ -145,6 +137,9 @@ pub struct TrackingSummary {
     pub aura_mean_error_euclidean: f64,
     pub open_loop_mean_error_euclidean: f64,
     pub reduction_percent_euclidean: f64,
+    /// A diagnostic bound (not a method of the paper): the mean step error when every
+    /// control is optimised from the observed state itself, after it is known.
+    pub oracle_mean_error: f64,
     /// Fraction of AURA's decisions that used an optimised control (not the nominal one).
     pub optimised_fraction: f64,
     pub settings: TrackingSettings,
@@ -155,10 +150,7 @@ pub struct TrackingSummary {
 /// Runs the experiment, writes its files into `config.out_dir` and returns the summary.
 /// `progress` is called once per finished trial (from any thread). Trials run in parallel
 /// on the current rayon pool; the files depend only on the config, not on the threads.
-pub fn run(
-    config: &TrackingConfig,
-    progress: &(dyn Fn() + Sync),
-) -> Result<TrackingSummary, TrackingError> {
+pub fn run(config: &TrackingConfig, progress: &(dyn Fn() + Sync)) -> Result<TrackingSummary, TrackingError> {
     if config.trials == 0 || config.steps < 2 {
         return Err(TrackingError::Config(format!(
             "need at least one trial and two steps, got {} trials of {} steps",
@@ -167,9 +159,7 @@ pub fn run(
     }
     match &config.scene.system {
         SystemSpec::KinematicCar(car) => {
-            let loss = CarLoss {
-                angle_weight: car.angle_weight,
-            };
+            let loss = CarLoss { angle_weight: car.angle_weight };
             run_with(car, loss, config, progress)
         }
         SystemSpec::DoubleIntegrator(di) => run_with(di, SquaredEuclidean, config, progress),
@@ -179,8 +169,13 @@ pub fn run(
 /// The error-norm description written with the results.
 fn error_norm(system: &SystemSpec) -> String {
     match system {
-        SystemSpec::KinematicCar(c) => format!("sqrt of the optimiser's loss: |dxy| + {}*|wrap(dtheta)| (scene metric, OMPL SE(2) distance)", c.angle_weight),
-        SystemSpec::DoubleIntegrator(_) => "sqrt of the optimiser's loss: Euclidean norm in R^6 (OMPL real-vector distance)".into(),
+        SystemSpec::KinematicCar(c) => format!(
+            "sqrt of the optimiser's loss: |dxy| + {}*|wrap(dtheta)| (scene metric, OMPL SE(2) distance)",
+            c.angle_weight
+        ),
+        SystemSpec::DoubleIntegrator(_) => {
+            "sqrt of the optimiser's loss: Euclidean norm in R^6 (OMPL real-vector distance)".into()
+        }
     }
 }
 
@@ -195,10 +190,7 @@ where
     L: TerminalLoss<NX> + Clone,
 {
     let scene = &config.scene;
-    let sample_sigma = config
-        .sample_sigma
-        .clone()
-        .unwrap_or_else(|| scene.noise_sigma.clone());
+    let sample_sigma = config.sample_sigma.clone().unwrap_or_else(|| scene.noise_sigma.clone());
     let opt_settings = OptimiserSettings {
         samples: config.samples,
         sigma: sample_sigma.clone(),
@@ -206,11 +198,12 @@ where
         adam: config.adam,
         control_duration: scene.control_duration,
     };
-    let optimiser = RecoveryOptimiser::new(system.clone(), loss, opt_settings)?;
+    let optimiser = RecoveryOptimiser::new(system.clone(), loss.clone(), opt_settings)?;
+    let oracle = RecoveryOptimiser::new(system.clone(), loss, trial::oracle_settings(scene.control_duration, NX))?;
     let trials: Vec<Trial<NX, NU>> = (0..config.trials)
         .into_par_iter()
         .map(|t| {
-            let r = trial::run_trial(&optimiser, scene, config.steps, config.seed, t);
+            let r = trial::run_trial(&optimiser, &oracle, scene, config.steps, config.seed, t);
             progress();
             r
         })
@@ -242,36 +235,19 @@ fn summarise<const NX: usize, const NU: usize>(
     trials: &[Trial<NX, NU>],
     settings: TrackingSettings,
 ) -> TrackingSummary {
-    let all = |f: fn(&Trial<NX, NU>) -> &[f64]| {
-        trials
-            .iter()
-            .flat_map(|t| f(t).iter().copied())
-            .collect::<Vec<f64>>()
-    };
+    let all = |f: fn(&Trial<NX, NU>) -> &[f64]| trials.iter().flat_map(|t| f(t).iter().copied()).collect::<Vec<f64>>();
     let aura = all(|t| &t.aura_error);
     let open = all(|t| &t.open_loop_error);
     let aura_e = all(|t| &t.aura_error_euclidean);
     let open_e = all(|t| &t.open_loop_error_euclidean);
-    let per_trial =
-        |f: fn(&Trial<NX, NU>) -> &[f64]| trials.iter().map(|t| mean(f(t))).collect::<Vec<f64>>();
-    let (aura_t, open_t) = (
-        per_trial(|t| &t.aura_error),
-        per_trial(|t| &t.open_loop_error),
-    );
-    let reductions: Vec<f64> = aura_t
-        .iter()
-        .zip(&open_t)
-        .map(|(a, o)| 100.0 * (1.0 - a / o))
-        .collect();
+    let per_trial = |f: fn(&Trial<NX, NU>) -> &[f64]| trials.iter().map(|t| mean(f(t))).collect::<Vec<f64>>();
+    let (aura_t, open_t) = (per_trial(|t| &t.aura_error), per_trial(|t| &t.open_loop_error));
+    let reductions: Vec<f64> = aura_t.iter().zip(&open_t).map(|(a, o)| 100.0 * (1.0 - a / o)).collect();
     let steps = settings.steps;
-    let step_mean = |f: fn(&Trial<NX, NU>) -> &[f64], k: usize| {
-        mean(&trials.iter().map(|t| f(t)[k]).collect::<Vec<_>>())
-    };
+    let step_mean =
+        |f: fn(&Trial<NX, NU>) -> &[f64], k: usize| mean(&trials.iter().map(|t| f(t)[k]).collect::<Vec<_>>());
     let decisions = trials.iter().map(|t| t.optimised.len()).sum::<usize>();
-    let optimised = trials
-        .iter()
-        .map(|t| t.optimised.iter().filter(|o| **o).count())
-        .sum::<usize>();
+    let optimised = trials.iter().map(|t| t.optimised.iter().filter(|o| **o).count()).sum::<usize>();
     TrackingSummary {
         system: system.into(),
         scene: scene.name.clone(),
@@ -287,15 +263,13 @@ fn summarise<const NX: usize, const NU: usize>(
         aura_mean_error_euclidean: mean(&aura_e),
         open_loop_mean_error_euclidean: mean(&open_e),
         reduction_percent_euclidean: 100.0 * (1.0 - mean(&aura_e) / mean(&open_e)),
+        oracle_mean_error: mean(&all(|t| &t.oracle_error)),
         optimised_fraction: optimised as f64 / decisions.max(1) as f64,
         per_step: PerStep {
             step: (1..=steps).collect(),
-            aura_mean_error: (0..steps)
-                .map(|k| step_mean(|t| &t.aura_error, k))
-                .collect(),
-            open_loop_mean_error: (0..steps)
-                .map(|k| step_mean(|t| &t.open_loop_error, k))
-                .collect(),
+            aura_mean_error: (0..steps).map(|k| step_mean(|t| &t.aura_error, k)).collect(),
+            open_loop_mean_error: (0..steps).map(|k| step_mean(|t| &t.open_loop_error, k)).collect(),
+            oracle_mean_error: (0..steps).map(|k| step_mean(|t| &t.oracle_error, k)).collect(),
         },
         paper: paper_row(system),
         settings,
@@ -309,11 +283,7 @@ fn paper_row(system: &str) -> Option<PaperRow> {
         "double_integrator" => (0.0048, 0.0130),
         _ => return None,
     };
-    Some(PaperRow {
-        aura_mean_error: a,
-        open_loop_mean_error: o,
-        reduction_percent: 100.0 * (1.0 - a / o),
-    })
+    Some(PaperRow { aura_mean_error: a, open_loop_mean_error: o, reduction_percent: 100.0 * (1.0 - a / o) })
 }
 
 #[cfg(test)]

@@ -12,10 +12,7 @@ pub(crate) fn write_all<const NX: usize, const NU: usize, S: System<NX, NU>>(
     trials: &[Trial<NX, NU>],
     summary: &TrackingSummary,
 ) -> Result<(), TrackingError> {
-    std::fs::create_dir_all(dir).map_err(|source| TrackingError::Io {
-        path: dir.to_path_buf(),
-        source,
-    })?;
+    std::fs::create_dir_all(dir).map_err(|source| TrackingError::Io { path: dir.to_path_buf(), source })?;
     let json = serde_json::to_string_pretty(summary).expect("a summary always serialises") + "\n";
     write(dir, "steps.csv", &steps_csv(trials))?;
     write(dir, "trials.csv", &trials_csv(trials))?;
@@ -46,7 +43,7 @@ fn vals(v: &[f64]) -> String {
 /// control. Step k's controls are the ones that led to it.
 fn steps_csv<const NX: usize, const NU: usize>(trials: &[Trial<NX, NU>]) -> String {
     let mut s = format!(
-        "trial,step,open_loop_error,aura_error,open_loop_error_euclidean,aura_error_euclidean,aura_control{}{}{}{}{}\n",
+        "trial,step,open_loop_error,aura_error,open_loop_error_euclidean,aura_error_euclidean,oracle_error,aura_control{}{}{}{}{}\n",
         cols("ref_x", NX),
         cols("open_loop_x", NX),
         cols("aura_x", NX),
@@ -62,12 +59,13 @@ fn steps_csv<const NX: usize, const NU: usize>(trials: &[Trial<NX, NU>]) -> Stri
             };
             let _ = writeln!(
                 s,
-                "{t},{},{},{},{},{},{source}{}{}{}{}{}",
+                "{t},{},{},{},{},{},{},{source}{}{}{}{}{}",
                 k + 1,
                 num(tr.open_loop_error[k]),
                 num(tr.aura_error[k]),
                 num(tr.open_loop_error_euclidean[k]),
                 num(tr.aura_error_euclidean[k]),
+                num(tr.oracle_error[k]),
                 vals(tr.reference[k + 1].as_slice()),
                 vals(tr.open_loop[k].as_slice()),
                 vals(tr.aura[k].as_slice()),
@@ -80,10 +78,7 @@ fn steps_csv<const NX: usize, const NU: usize>(trials: &[Trial<NX, NU>]) -> Stri
 }
 
 fn trials_csv<const NX: usize, const NU: usize>(trials: &[Trial<NX, NU>]) -> String {
-    let mut s = format!(
-        "trial,open_loop_mean_error,aura_mean_error,optimised_choices{}\n",
-        cols("start_x", NX)
-    );
+    let mut s = format!("trial,open_loop_mean_error,aura_mean_error,optimised_choices{}\n", cols("start_x", NX));
     for (t, tr) in trials.iter().enumerate() {
         let _ = writeln!(
             s,
@@ -123,12 +118,13 @@ fn markdown(s: &TrackingSummary) -> String {
             p.aura_mean_error, p.open_loop_mean_error, p.reduction_percent
         );
     }
-    let _ = writeln!(m, "\nError norm: {}.", s.error_norm);
     let _ = writeln!(
         m,
-        "AURA used an optimised control in {:.1}% of its decisions.",
-        100.0 * s.optimised_fraction
+        "\nDiagnostic bound (not a method): controls optimised from the observed state itself, after it is known: {:.4}.",
+        s.oracle_mean_error
     );
+    let _ = writeln!(m, "\nError norm: {}.", s.error_norm);
+    let _ = writeln!(m, "AURA used an optimised control in {:.1}% of its decisions.", 100.0 * s.optimised_fraction);
     let _ = writeln!(
         m,
         "\nSettings: {} trials (seed {}), {} steps of Δt = {} s, noise σ {:?}, sampling σ {:?}, b = {}, c = {}, {} Adam steps, lr {} (β₁ {}, β₂ {}, ε {}).",
@@ -158,28 +154,23 @@ fn markdown(s: &TrackingSummary) -> String {
 }
 
 fn plot(s: &TrackingSummary) -> String {
-    let pts = |v: &[f64]| {
-        s.per_step
-            .step
-            .iter()
-            .zip(v)
-            .map(|(k, e)| (*k as f64, *e))
-            .collect::<Vec<_>>()
-    };
+    let pts = |v: &[f64]| s.per_step.step.iter().zip(v).map(|(k, e)| (*k as f64, *e)).collect::<Vec<_>>();
     let mut chart = LineChart::new(
-        format!(
-            "Mean tracking error per step: {} ({} trials)",
-            s.system, s.settings.trials
-        ),
+        format!("Mean tracking error per step: {} ({} trials)", s.system, s.settings.trials),
         "step",
         "mean step error",
     )
     .with_series(Series::new("AURA", pts(&s.per_step.aura_mean_error)))
-    .with_series(Series::new("open loop", pts(&s.per_step.open_loop_mean_error)).dashed("6 3"));
+    .with_series(Series::new("open loop", pts(&s.per_step.open_loop_mean_error)).dashed("6 3"))
+    .with_series(
+        Series::new("bound: optimised after observing", pts(&s.per_step.oracle_mean_error))
+            .dashed("2 3")
+            .without_markers(),
+    );
     if let Some(p) = s.paper {
         chart = chart
             .with_reference(p.aura_mean_error, "paper AURA (mean)")
             .with_reference(p.open_loop_mean_error, "paper open loop (mean)");
     }
-    chart.to_svg(760.0, 440.0)
+    chart.to_svg(860.0, 460.0)
 }

@@ -2,9 +2,7 @@
 use super::reference::{random_reference, ATTEMPTS};
 use super::TrackingError;
 use aura_model::{rng, Control, Scene, State, System};
-use aura_optimise::{
-    choose_control, edge_valid, Child, ChoiceSource, RecoveryOptimiser, TerminalLoss,
-};
+use aura_optimise::{choose_control, edge_valid, Child, ChoiceSource, RecoveryOptimiser, TerminalLoss};
 use rand_distr::{Distribution, StandardNormal};
 
 /// Everything one trial produced. Index k of the per-step vectors is step k + 1 (the state
@@ -23,6 +21,21 @@ pub struct Trial<const NX: usize, const NU: usize> {
     pub aura_error: Vec<f64>,
     pub open_loop_error_euclidean: Vec<f64>,
     pub aura_error_euclidean: Vec<f64>,
+    /// A diagnostic bound, not a method: the same noise, but every control optimised from
+    /// the observed state itself after it is known (long Adam run, one row). How close
+    /// AURA's precomputed candidates come to the best one-step recovery.
+    pub oracle_error: Vec<f64>,
+}
+
+/// The oracle's optimiser: one row (the observed state), many small Adam steps.
+pub(crate) fn oracle_settings(control_duration: f64, nx: usize) -> aura_optimise::OptimiserSettings {
+    aura_optimise::OptimiserSettings {
+        samples: 1,
+        sigma: vec![0.0; nx],
+        iterations: 300,
+        adam: aura_optimise::AdamSettings { learning_rate: 0.005, ..Default::default() },
+        control_duration,
+    }
 }
 
 /// Seeds of the random streams of trial `t` (stream numbers within the user seed).
@@ -41,6 +54,7 @@ fn optimiser_seed(seed: u64, t: usize, step: usize) -> u64 {
 
 pub(crate) fn run_trial<const NX: usize, const NU: usize, S, L>(
     opt: &RecoveryOptimiser<NX, NU, S, L>,
+    oracle: &RecoveryOptimiser<NX, NU, S, L>,
     scene: &Scene,
     steps: usize,
     seed: u64,
@@ -54,24 +68,18 @@ where
     let dt = scene.control_duration;
     let (ref_stream, noise_stream) = streams(t);
     let (xs, us) = random_reference(sys, scene, steps, &mut rng::stream(seed, ref_stream))
-        .ok_or_else(|| TrackingError::NoReference {
-            trial: t,
-            steps,
-            scene: scene.name.clone(),
-            attempts: ATTEMPTS,
-        })?;
+        .ok_or_else(|| TrackingError::NoReference { trial: t, steps, scene: scene.name.clone(), attempts: ATTEMPTS })?;
     // One noise draw per control interval, shared by both methods.
     let sigma = scene.noise_sigma_state::<NX>();
     let mut nr = rng::stream(seed, noise_stream);
-    let noise: Vec<State<NX>> = (0..steps)
-        .map(|_| sigma.component_mul(&State::<NX>::from_fn(|_, _| StandardNormal.sample(&mut nr))))
-        .collect();
-    let valid = |x: &State<NX>, u: &Control<NU>| {
-        edge_valid(sys, &scene.world, x, u, dt, scene.collision_step)
-    };
+    let noise: Vec<State<NX>> =
+        (0..steps).map(|_| sigma.component_mul(&State::<NX>::from_fn(|_, _| StandardNormal.sample(&mut nr)))).collect();
+    let valid = |x: &State<NX>, u: &Control<NU>| edge_valid(sys, &scene.world, x, u, dt, scene.collision_step);
 
     let mut open = xs[0];
     let mut cur = xs[0];
+    let mut orc = xs[0];
+    let mut u_orc = us[0];
     let mut u_exec = us[0];
     let mut tr = Trial {
         reference: xs.clone(),
@@ -84,6 +92,7 @@ where
         aura_error: Vec::with_capacity(steps),
         open_loop_error_euclidean: Vec::with_capacity(steps),
         aura_error_euclidean: Vec::with_capacity(steps),
+        oracle_error: Vec::with_capacity(steps),
     };
     for k in 0..steps {
         open = sys.normalize(sys.propagate(&open, &us[k], dt) + noise[k]);
@@ -92,25 +101,26 @@ where
         let predicted = sys.propagate(&cur, &u_exec, dt);
         let observed = sys.normalize(predicted + noise[k]);
         if k + 1 < steps {
-            let child = Child {
-                state: xs[k + 2],
-                control: us[k + 1],
-            };
+            let child = Child { state: xs[k + 2], control: us[k + 1] };
             let cand = opt.optimise(&predicted, &[child], optimiser_seed(seed, t, k), None)?;
             let choice = choose_control(sys, loss, dt, &cand, 0, &child, &observed, valid)?;
             u_exec = choice.control;
             tr.aura_controls.push(u_exec);
-            tr.optimised
-                .push(matches!(choice.source, ChoiceSource::Optimised { .. }));
+            tr.optimised.push(matches!(choice.source, ChoiceSource::Optimised { .. }));
         }
         cur = observed;
+        orc = sys.normalize(sys.propagate(&orc, &u_orc, dt) + noise[k]);
+        if k + 1 < steps {
+            let child = Child { state: xs[k + 2], control: us[k + 1] };
+            let cand = oracle.optimise_samples(vec![orc], &[child], None)?;
+            u_orc = choose_control(sys, loss, dt, &cand, 0, &child, &orc, valid)?.control;
+        }
+        tr.oracle_error.push(loss.distance(&orc, &xs[k + 1]));
         let target = &xs[k + 1];
         tr.open_loop_error.push(loss.distance(&open, target));
         tr.aura_error.push(loss.distance(&cur, target));
-        tr.open_loop_error_euclidean
-            .push(sys.difference(&open, target).norm());
-        tr.aura_error_euclidean
-            .push(sys.difference(&cur, target).norm());
+        tr.open_loop_error_euclidean.push(sys.difference(&open, target).norm());
+        tr.aura_error_euclidean.push(sys.difference(&cur, target).norm());
         tr.open_loop.push(open);
         tr.aura.push(cur);
     }
