@@ -4,6 +4,16 @@ use std::f64::consts::{PI, TAU};
 /// Wraps an angle into (-π, π].
 #[inline]
 pub fn wrap(a: f64) -> f64 {
+    // Fast paths: differences of wrapped angles land within one turn (fmod is slow).
+    if a > -PI && a <= PI {
+        return a;
+    }
+    if a > PI && a <= 3.0 * PI {
+        return a - TAU;
+    }
+    if a <= -PI && a > -3.0 * PI {
+        return a + TAU;
+    }
     let mut r = a.rem_euclid(TAU);
     if r > PI {
         r -= TAU;

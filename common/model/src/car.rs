@@ -41,10 +41,7 @@ impl System<3, 2> for KinematicCar {
         let (s0, c0) = th.sin_cos();
         let ak = a * k;
         let (dx, dy) = if ak.abs() < SERIES_THRESHOLD {
-            (
-                a * c0 - 0.5 * a * ak * s0 - a * ak * ak * c0 / 6.0,
-                a * s0 + 0.5 * a * ak * c0 - a * ak * ak * s0 / 6.0,
-            )
+            (a * c0 - 0.5 * a * ak * s0 - a * ak * ak * c0 / 6.0, a * s0 + 0.5 * a * ak * c0 - a * ak * ak * s0 / 6.0)
         } else {
             let (s1, c1) = (th + ak).sin_cos();
             ((s1 - s0) / k, -(c1 - c0) / k)
@@ -64,16 +61,10 @@ impl System<3, 2> for KinematicCar {
         // ∂/∂k, then chain rule with dk/dδ.
         let (dxk, dyk) = if ak.abs() < SERIES_THRESHOLD {
             let (s0, c0) = th.sin_cos();
-            (
-                -a * a * s0 / 2.0 - a * a * ak * c0 / 3.0,
-                a * a * c0 / 2.0 - a * a * ak * s0 / 3.0,
-            )
+            (-a * a * s0 / 2.0 - a * a * ak * c0 / 3.0, a * a * c0 / 2.0 - a * a * ak * s0 / 3.0)
         } else {
             let (s0, c0) = th.sin_cos();
-            (
-                (c1 * ak - (s1 - s0)) / (k * k),
-                (s1 * ak + (c1 - c0)) / (k * k),
-            )
+            ((c1 * ak - (s1 - s0)) / (k * k), (s1 * ak + (c1 - c0)) / (k * k))
         };
         Jacobian::<3, 2>::new(dxv, dxk * dk, dyv, dyk * dk, dthv, a * dk)
     }
@@ -157,11 +148,7 @@ mod tests {
         let r = c.wheelbase / delta.tan();
         let t = r * std::f64::consts::FRAC_PI_2 / 0.9;
         let e = c.propagate(&State::<3>::zeros(), &Control::<2>::new(0.9, delta), t);
-        assert_relative_eq!(
-            e,
-            State::<3>::new(r, r, std::f64::consts::FRAC_PI_2),
-            epsilon = 1e-9
-        );
+        assert_relative_eq!(e, State::<3>::new(r, r, std::f64::consts::FRAC_PI_2), epsilon = 1e-9);
     }
 
     #[test]
@@ -173,11 +160,7 @@ mod tests {
         let u = Control::<2>::new(v, (k * c.wheelbase).atan());
         let series = c.propagate(&x, &u, 1.0);
         let th1 = x[2] + v * k;
-        let arc = State::<3>::new(
-            x[0] + (th1.sin() - x[2].sin()) / k,
-            x[1] - (th1.cos() - x[2].cos()) / k,
-            th1,
-        );
+        let arc = State::<3>::new(x[0] + (th1.sin() - x[2].sin()) / k, x[1] - (th1.cos() - x[2].cos()) / k, th1);
         assert_relative_eq!(series, arc, epsilon = 1e-10);
     }
 
@@ -192,16 +175,8 @@ mod tests {
                 u[1] = 1e-7; // exercise the series branch
             }
             let dt = rand::Rng::random_range(&mut r, 0.1..2.0);
-            assert_relative_eq!(
-                c.jacobian_u(&x, &u, dt),
-                finite_difference_u(&c, &x, &u, dt),
-                epsilon = 1e-5
-            );
-            assert_relative_eq!(
-                c.jacobian_x(&x, &u, dt),
-                finite_difference_x(&c, &x, &u, dt),
-                epsilon = 1e-5
-            );
+            assert_relative_eq!(c.jacobian_u(&x, &u, dt), finite_difference_u(&c, &x, &u, dt), epsilon = 1e-5);
+            assert_relative_eq!(c.jacobian_x(&x, &u, dt), finite_difference_x(&c, &x, &u, dt), epsilon = 1e-5);
         }
     }
 }

@@ -54,9 +54,7 @@ impl CollisionWorld {
                 return false;
             }
         }
-        self.obstacles
-            .iter()
-            .all(|o| o.distance(p, self.dims) > self.robot_radius)
+        self.obstacles.iter().all(|o| o.distance(p, self.dims) > self.robot_radius)
     }
 
     /// Why `p` is invalid, or `None` if it is valid (for error messages).
@@ -72,10 +70,7 @@ impl CollisionWorld {
         self.obstacles.iter().enumerate().find_map(|(k, o)| {
             let d = o.distance(p, self.dims);
             (d <= self.robot_radius).then(|| {
-                format!(
-                    "the robot (radius {}) collides with obstacle {k} (clearance {d:.4})",
-                    self.robot_radius
-                )
+                format!("the robot (radius {}) collides with obstacle {k} (clearance {d:.4})", self.robot_radius)
             })
         })
     }
@@ -87,17 +82,11 @@ mod tests {
 
     #[test]
     fn box_and_ball_distances() {
-        let b = Obstacle::Box {
-            min: [0.0, 0.0, 0.0],
-            max: [1.0, 1.0, 0.0],
-        };
+        let b = Obstacle::Box { min: [0.0, 0.0, 0.0], max: [1.0, 1.0, 0.0] };
         assert_eq!(b.distance(&[0.5, 0.5, 0.0], 2), 0.0);
         assert!((b.distance(&[2.0, 0.5, 0.0], 2) - 1.0).abs() < 1e-12);
         assert!((b.distance(&[2.0, 2.0, 0.0], 2) - 2f64.sqrt()).abs() < 1e-12);
-        let c = Obstacle::Ball {
-            center: [0.0, 0.0, 1.0],
-            radius: 0.5,
-        };
+        let c = Obstacle::Ball { center: [0.0, 0.0, 1.0], radius: 0.5 };
         assert!((c.distance(&[0.0, 0.0, 2.0], 3) - 0.5).abs() < 1e-12);
     }
 
@@ -108,10 +97,7 @@ mod tests {
             min: [-1.0, -1.0, 0.0],
             max: [1.0, 1.0, 0.0],
             robot_radius: 0.1,
-            obstacles: vec![Obstacle::Ball {
-                center: [0.5, 0.0, 0.0],
-                radius: 0.2,
-            }],
+            obstacles: vec![Obstacle::Ball { center: [0.5, 0.0, 0.0], radius: 0.2 }],
         };
         assert!(w.position_valid(&[0.0, 0.0, 0.0]));
         assert!(!w.position_valid(&[0.25, 0.0, 0.0]));

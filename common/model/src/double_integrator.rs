@@ -123,16 +123,8 @@ mod tests {
             let x = d.sample_state(&mut r, &[-3.0; 3], &[3.0; 3]);
             let u = d.sample_control(&mut r);
             let dt = rand::Rng::random_range(&mut r, 0.1..2.0);
-            assert_relative_eq!(
-                d.jacobian_u(&x, &u, dt),
-                finite_difference_u(&d, &x, &u, dt),
-                epsilon = 1e-6
-            );
-            assert_relative_eq!(
-                d.jacobian_x(&x, &u, dt),
-                finite_difference_x(&d, &x, &u, dt),
-                epsilon = 1e-6
-            );
+            assert_relative_eq!(d.jacobian_u(&x, &u, dt), finite_difference_u(&d, &x, &u, dt), epsilon = 1e-6);
+            assert_relative_eq!(d.jacobian_x(&x, &u, dt), finite_difference_x(&d, &x, &u, dt), epsilon = 1e-6);
         }
     }
 

@@ -14,9 +14,7 @@ pub type Jacobian<const R: usize, const C: usize> = SMatrix<f64, R, C>;
 ///
 /// Dimensions are const generics so that a 3-D car and a 6-D integrator share planner and
 /// optimiser code without boxing in the hot loops.
-pub trait System<const NX: usize, const NU: usize>:
-    Clone + Send + Sync + std::fmt::Debug + 'static
-{
+pub trait System<const NX: usize, const NU: usize>: Clone + Send + Sync + std::fmt::Debug + 'static {
     /// A short name for logs and outputs (`kinematic_car`, `double_integrator`).
     fn name(&self) -> &'static str;
 
@@ -57,8 +55,7 @@ pub trait System<const NX: usize, const NU: usize>:
     }
 
     /// A uniformly sampled state whose position lies in the box [`lo`, `hi`].
-    fn sample_state<R: Rng + ?Sized>(&self, rng: &mut R, lo: &[f64; 3], hi: &[f64; 3])
-        -> State<NX>;
+    fn sample_state<R: Rng + ?Sized>(&self, rng: &mut R, lo: &[f64; 3], hi: &[f64; 3]) -> State<NX>;
 
     /// Brings a state into canonical form (angles wrapped).
     fn normalize(&self, x: State<NX>) -> State<NX> {
@@ -78,13 +75,7 @@ pub trait System<const NX: usize, const NU: usize>:
     /// A control drawn uniformly from the bounds.
     fn sample_control<R: Rng + ?Sized>(&self, rng: &mut R) -> Control<NU> {
         let (lo, hi) = (self.control_lower(), self.control_upper());
-        Control::<NU>::from_fn(|i, _| {
-            if hi[i] > lo[i] {
-                rng.random_range(lo[i]..=hi[i])
-            } else {
-                lo[i]
-            }
-        })
+        Control::<NU>::from_fn(|i, _| if hi[i] > lo[i] { rng.random_range(lo[i]..=hi[i]) } else { lo[i] })
     }
 }
 

@@ -44,21 +44,13 @@ pub struct PlanArgs {
 
 pub fn run(args: PlanArgs) -> Result<ExitCode> {
     if let Some(t) = args.time {
-        anyhow::ensure!(
-            t.is_finite() && t > 0.0,
-            "--time must be a positive number of seconds, got {t}"
-        );
+        anyhow::ensure!(t.is_finite() && t > 0.0, "--time must be a positive number of seconds, got {t}");
     }
     anyhow::ensure!(args.batch >= 1, "--batch must be at least 1");
     let scene = Scene::load(&args.scene)?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let solved = scene.visit(PlanJob { args: &args })?;
-    Ok(if solved {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(2)
-    })
+    Ok(if solved { ExitCode::SUCCESS } else { ExitCode::from(2) })
 }
 
 struct PlanJob<'a> {
@@ -68,24 +60,12 @@ struct PlanJob<'a> {
 impl SystemVisitor for PlanJob<'_> {
     type Output = Result<bool>;
 
-    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(
-        self,
-        system: &S,
-        scene: &Scene,
-    ) -> Result<bool> {
+    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) -> Result<bool> {
         let a = self.args;
-        let settings = PlannerSettings {
-            seed: a.seed,
-            batch: a.batch,
-            parallel: a.parallel,
-            ..Default::default()
-        };
+        let settings = PlannerSettings { seed: a.seed, batch: a.batch, parallel: a.parallel, ..Default::default() };
         let mut planner = build(a.planner, Problem::from_scene(system, scene), settings);
         let bar = progress_bar(a);
-        let limit = Limit {
-            seconds: a.time,
-            iterations: a.iterations,
-        };
+        let limit = Limit { seconds: a.time, iterations: a.iterations };
         let record = run_recorded(planner.as_mut(), limit, |t, it, cost| {
             bar.set_position(a.time.map_or(it, |_| (t * 1000.0) as u64));
             bar.set_message(match cost {
@@ -110,7 +90,9 @@ impl SystemVisitor for PlanJob<'_> {
                 record.seconds,
                 record.iterations_per_second
             ),
-            None => println!("{}: no solution after {} iterations in {:.2} s", a.planner, record.iterations, record.seconds),
+            None => {
+                println!("{}: no solution after {} iterations in {:.2} s", a.planner, record.iterations, record.seconds)
+            }
         }
         println!("wrote {} and {}", path.display(), svg.display());
         Ok(record.cost.is_some())
@@ -141,11 +123,8 @@ fn plan_json<const NX: usize, const NU: usize, S: System<NX, NU>>(
     r: &RunRecord,
 ) -> serde_json::Value {
     let best = planner.best();
-    let cost_at: serde_json::Map<String, serde_json::Value> = r
-        .cost_at
-        .iter()
-        .map(|(t, c)| (format!("{t}"), json!(c)))
-        .collect();
+    let cost_at: serde_json::Map<String, serde_json::Value> =
+        r.cost_at.iter().map(|(t, c)| (format!("{t}"), json!(c))).collect();
     json!({
         "solved": best.is_some(),
         "planner": a.planner.name(),

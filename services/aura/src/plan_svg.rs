@@ -30,11 +30,7 @@ pub fn draw<const NX: usize, const NU: usize, S: System<NX, NU>>(
     let w = &scene.world;
     let (width, height) = (w.max[0] - w.min[0], w.max[1] - w.min[1]);
     let scale = SIZE / width.max(height);
-    let v = View {
-        min: [w.min[0], w.min[1]],
-        scale,
-        height: height * scale,
-    };
+    let v = View { min: [w.min[0], w.min[1]], scale, height: height * scale };
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -77,24 +73,14 @@ pub fn draw<const NX: usize, const NU: usize, S: System<NX, NU>>(
     let sys = &planner.problem().system;
     let tree = planner.tree();
     let stride = tree.len().div_ceil(MAX_EDGES).max(1);
-    let _ = write!(
-        s,
-        r##"<path fill="none" stroke="#7aa6d8" stroke-width="0.6" d=""##
-    );
+    let _ = write!(s, r##"<path fill="none" stroke="#7aa6d8" stroke-width="0.6" d=""##);
     for (k, id) in tree.ids().enumerate() {
         if k % stride != 0 {
             continue;
         }
         if let Some(p) = tree.node(id).parent {
             let (a, b) = (sys.position(tree.state(p)), sys.position(tree.state(id)));
-            let _ = write!(
-                s,
-                "M{:.1} {:.1}L{:.1} {:.1}",
-                v.x(a[0]),
-                v.y(a[1]),
-                v.x(b[0]),
-                v.y(b[1])
-            );
+            let _ = write!(s, "M{:.1} {:.1}L{:.1} {:.1}", v.x(a[0]), v.y(a[1]), v.x(b[0]), v.y(b[1]));
         }
     }
     let _ = writeln!(s, r#""/>"#);
@@ -107,18 +93,10 @@ pub fn draw<const NX: usize, const NU: usize, S: System<NX, NU>>(
         (scene.goal_radius * scale).max(4.0)
     );
     let start = sys.position(&scene.start_state::<NX>());
-    let _ = writeln!(
-        s,
-        r##"<circle cx="{:.2}" cy="{:.2}" r="5" fill="#d33"/>"##,
-        v.x(start[0]),
-        v.y(start[1])
-    );
+    let _ = writeln!(s, r##"<circle cx="{:.2}" cy="{:.2}" r="5" fill="#d33"/>"##, v.x(start[0]), v.y(start[1]));
     if let Some(best) = planner.best() {
         let dt = planner.problem().control_duration;
-        let _ = write!(
-            s,
-            r##"<polyline fill="none" stroke="#e69500" stroke-width="3" points=""##
-        );
+        let _ = write!(s, r##"<polyline fill="none" stroke="#e69500" stroke-width="3" points=""##);
         for (i, u) in best.controls.iter().enumerate() {
             for k in 0..10 {
                 let p = sys.position(&sys.propagate(&best.states[i], u, dt * k as f64 / 10.0));

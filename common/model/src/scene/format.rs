@@ -101,9 +101,9 @@ pub(crate) fn parse_json(text: &str, file: &Path) -> Result<RawScene, SceneError
 }
 
 pub(crate) fn parse_toml(text: &str, file: &Path) -> Result<RawScene, SceneError> {
-    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-        SceneError::new(file, "(syntax)", e.to_string().trim().replace('\n', " "))
-    })?;
+    let table: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| SceneError::new(file, "(syntax)", e.to_string().trim().replace('\n', " ")))?;
     serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
         let field = field_of(e.path());
         SceneError::new(file, field, e.into_inner().to_string().trim().to_string())

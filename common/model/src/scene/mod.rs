@@ -58,11 +58,7 @@ pub enum SystemSpec {
 /// concrete model, so the hot loops are monomorphised per system.
 pub trait SystemVisitor {
     type Output;
-    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(
-        self,
-        system: &S,
-        scene: &Scene,
-    ) -> Self::Output;
+    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) -> Self::Output;
 }
 
 /// A scene file that cannot be used, and why.
@@ -76,11 +72,7 @@ pub struct SceneError {
 
 impl SceneError {
     pub(crate) fn new(file: &Path, field: impl Into<String>, reason: impl Into<String>) -> Self {
-        SceneError {
-            file: file.to_path_buf(),
-            field: field.into(),
-            reason: reason.into(),
-        }
+        SceneError { file: file.to_path_buf(), field: field.into(), reason: reason.into() }
     }
 }
 
@@ -93,13 +85,7 @@ impl Scene {
         let raw = match path.extension().and_then(|e| e.to_str()) {
             Some("json") => format::parse_json(&text, path)?,
             Some("toml") => format::parse_toml(&text, path)?,
-            _ => {
-                return Err(SceneError::new(
-                    path,
-                    "(file)",
-                    "unknown scene format: expected a .json or .toml file",
-                ))
-            }
+            _ => return Err(SceneError::new(path, "(file)", "unknown scene format: expected a .json or .toml file")),
         };
         validate::validate(raw, path)
     }
@@ -143,11 +129,7 @@ impl Scene {
     }
 
     /// Whether a state is valid: system-intrinsic validity and a clear workspace position.
-    pub fn state_valid<const NX: usize, const NU: usize, S: System<NX, NU>>(
-        &self,
-        s: &S,
-        x: &State<NX>,
-    ) -> bool {
+    pub fn state_valid<const NX: usize, const NU: usize, S: System<NX, NU>>(&self, s: &S, x: &State<NX>) -> bool {
         s.intrinsically_valid(x) && self.world.position_valid(&s.position(x))
     }
 }

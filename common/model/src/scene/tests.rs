@@ -2,9 +2,7 @@ use super::*;
 use std::path::PathBuf;
 
 fn config(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../config/scenes")
-        .join(rel)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../config/scenes").join(rel)
 }
 
 fn car_json() -> String {
@@ -22,17 +20,7 @@ fn toml_and_neutral_json_give_the_same_scenes() {
     for name in ["car_two_routes", "di_boxes"] {
         let t = Scene::load(config(&format!("{name}.toml"))).unwrap();
         let j = Scene::load(config(&format!("neutral/{name}.json"))).unwrap();
-        assert_eq!(
-            Scene {
-                source: PathBuf::new(),
-                ..t
-            },
-            Scene {
-                source: PathBuf::new(),
-                ..j
-            },
-            "{name}"
-        );
+        assert_eq!(Scene { source: PathBuf::new(), ..t }, Scene { source: PathBuf::new(), ..j }, "{name}");
     }
 }
 
@@ -40,14 +28,9 @@ fn toml_and_neutral_json_give_the_same_scenes() {
 fn shipped_neutral_scenes_are_identical_to_the_shared_ones() {
     // ../shared sits beside the project on developer and CI machines; skip loudly elsewhere.
     for name in ["car_two_routes", "di_boxes"] {
-        let shared = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join(format!("../../../shared/scenes/{name}.json"));
+        let shared = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../../shared/scenes/{name}.json"));
         match std::fs::read(&shared) {
-            Ok(theirs) => assert_eq!(
-                std::fs::read(config(&format!("neutral/{name}.json"))).unwrap(),
-                theirs,
-                "{name}"
-            ),
+            Ok(theirs) => assert_eq!(std::fs::read(config(&format!("neutral/{name}.json"))).unwrap(), theirs, "{name}"),
             Err(_) => eprintln!("note: {} not found; comparison skipped", shared.display()),
         }
     }
@@ -56,9 +39,7 @@ fn shipped_neutral_scenes_are_identical_to_the_shared_ones() {
 #[test]
 fn parsed_values_are_the_files_numbers() {
     let s = Scene::load(config("car_two_routes.toml")).unwrap();
-    let SystemSpec::KinematicCar(car) = &s.system else {
-        panic!("not a car")
-    };
+    let SystemSpec::KinematicCar(car) = &s.system else { panic!("not a car") };
     assert_eq!(car.wheelbase, 0.2965);
     assert_eq!(s.world.obstacles.len(), 5);
     assert_eq!(s.noise_sigma, vec![0.0025, 0.0025, 0.025]);
@@ -86,10 +67,7 @@ fn goal_out_of_bounds_is_refused() {
 
 #[test]
 fn negative_radius_wrong_dimension_unknown_system_are_refused() {
-    assert_eq!(
-        broken(|v| v["robot_radius"] = serde_json::json!(-0.1)).field,
-        "robot_radius"
-    );
+    assert_eq!(broken(|v| v["robot_radius"] = serde_json::json!(-0.1)).field, "robot_radius");
     assert_eq!(
         broken(|v| v["obstacles"][2]["circle"]["radius"] = serde_json::json!(-1.0)).field,
         "obstacles[2].circle.radius"
@@ -100,10 +78,7 @@ fn negative_radius_wrong_dimension_unknown_system_are_refused() {
     let e = broken(|v| v["system"] = serde_json::json!("hovercraft"));
     assert_eq!(e.field, "system");
     assert!(e.reason.contains("hovercraft"));
-    assert_eq!(
-        broken(|v| v["dynamics"].as_object_mut().unwrap().clear()).field,
-        "dynamics.wheelbase"
-    );
+    assert_eq!(broken(|v| v["dynamics"].as_object_mut().unwrap().clear()).field, "dynamics.wheelbase");
 }
 
 #[test]
@@ -115,9 +90,7 @@ fn missing_and_mistyped_fields_name_their_path() {
     assert!(e.reason.contains("radius"), "{e}");
     let e = broken(|v| v["sst"]["goal_bias"] = serde_json::json!("high"));
     assert_eq!(e.field, "sst.goal_bias");
-    let text = std::fs::read_to_string(config("di_boxes.toml"))
-        .unwrap()
-        .replace("radius = 0.2", "radius = \"big\"");
+    let text = std::fs::read_to_string(config("di_boxes.toml")).unwrap().replace("radius = 0.2", "radius = \"big\"");
     let e = Scene::from_toml(&text, Path::new("x.toml")).unwrap_err();
     assert_eq!(e.field, "goal.radius", "{e}");
 }

@@ -45,10 +45,7 @@ impl Checker<'_> {
         self.finite(field, r[0])?;
         self.finite(field, r[1])?;
         if r[0] > r[1] {
-            return Err(self.err(
-                field,
-                format!("lower bound {} is above upper bound {}", r[0], r[1]),
-            ));
+            return Err(self.err(field, format!("lower bound {} is above upper bound {}", r[0], r[1])));
         }
         Ok(r)
     }
@@ -81,22 +78,17 @@ pub(crate) fn validate(raw: RawScene, file: &Path) -> Result<Scene, SceneError> 
             let car = KinematicCar {
                 wheelbase: c.positive(
                     "dynamics.wheelbase",
-                    d.wheelbase
-                        .ok_or_else(|| c.err("dynamics.wheelbase", "missing"))?,
+                    d.wheelbase.ok_or_else(|| c.err("dynamics.wheelbase", "missing"))?,
                 )?,
                 speed: c.range("dynamics.speed", d.speed)?,
                 steering: c.range("dynamics.steering", d.steering)?,
-                position_weight: c
-                    .positive("metric.position_weight", raw.metric.position_weight)?,
+                position_weight: c.positive("metric.position_weight", raw.metric.position_weight)?,
                 angle_weight: c.weight("metric.angle_weight", raw.metric.angle_weight)?,
             };
             if car.steering[0].abs() >= std::f64::consts::FRAC_PI_2
                 || car.steering[1].abs() >= std::f64::consts::FRAC_PI_2
             {
-                return Err(c.err(
-                    "dynamics.steering",
-                    "steering angles must lie strictly within ±π/2",
-                ));
+                return Err(c.err("dynamics.steering", "steering angles must lie strictly within ±π/2"));
             }
             let p = c.sigma("noise.position_sigma", raw.noise.position_sigma)?;
             let a = c.sigma("noise.angle_sigma", raw.noise.angle_sigma)?;
@@ -106,23 +98,16 @@ pub(crate) fn validate(raw: RawScene, file: &Path) -> Result<Scene, SceneError> 
             let di = DoubleIntegrator {
                 velocity: c.range("dynamics.velocity", d.velocity)?,
                 acceleration: c.range("dynamics.acceleration", d.acceleration)?,
-                position_weight: c
-                    .positive("metric.position_weight", raw.metric.position_weight)?,
+                position_weight: c.positive("metric.position_weight", raw.metric.position_weight)?,
                 velocity_weight: c.weight("metric.velocity_weight", raw.metric.velocity_weight)?,
             };
             let v = c.sigma("noise.velocity_sigma", raw.noise.velocity_sigma)?;
-            (
-                SystemSpec::DoubleIntegrator(di),
-                vec![0.0, 0.0, 0.0, v, v, v],
-            )
+            (SystemSpec::DoubleIntegrator(di), vec![0.0, 0.0, 0.0, v, v, v])
         }
         other => {
-            return Err(c.err(
-                "system",
-                format!(
-                    "unknown system `{other}`: expected `kinematic_car` or `double_integrator`"
-                ),
-            ))
+            return Err(
+                c.err("system", format!("unknown system `{other}`: expected `kinematic_car` or `double_integrator`"))
+            )
         }
     };
     let (dims, state_dim) = match &system {
@@ -133,10 +118,7 @@ pub(crate) fn validate(raw: RawScene, file: &Path) -> Result<Scene, SceneError> 
     let min = c.vector("bounds.min", &raw.bounds.min, dims)?;
     let max = c.vector("bounds.max", &raw.bounds.max, dims)?;
     if let Some(i) = (0..dims).find(|&i| min[i] >= max[i]) {
-        return Err(c.err(
-            "bounds",
-            format!("min[{i}] = {} must be below max[{i}] = {}", min[i], max[i]),
-        ));
+        return Err(c.err("bounds", format!("min[{i}] = {} must be below max[{i}] = {}", min[i], max[i])));
     }
     let robot_radius = c.non_negative("robot_radius", raw.robot_radius)?;
     let mut obstacles = Vec::with_capacity(raw.obstacles.len());
@@ -146,10 +128,7 @@ pub(crate) fn validate(raw: RawScene, file: &Path) -> Result<Scene, SceneError> 
                 let lo = c.vector(&format!("obstacles[{k}].box.min"), min, dims)?;
                 let hi = c.vector(&format!("obstacles[{k}].box.max"), max, dims)?;
                 if let Some(i) = (0..dims).find(|&i| lo[i] > hi[i]) {
-                    return Err(c.err(
-                        format!("obstacles[{k}].box"),
-                        format!("min[{i}] is above max[{i}]"),
-                    ));
+                    return Err(c.err(format!("obstacles[{k}].box"), format!("min[{i}] is above max[{i}]")));
                 }
                 Obstacle::Box { min: lo, max: hi }
             }
@@ -159,24 +138,11 @@ pub(crate) fn validate(raw: RawScene, file: &Path) -> Result<Scene, SceneError> 
             },
         });
     }
-    let world = CollisionWorld {
-        dims,
-        min,
-        max,
-        robot_radius,
-        obstacles,
-    };
+    let world = CollisionWorld { dims, min, max, robot_radius, obstacles };
 
     for (field, v) in [("start", &raw.start), ("goal.state", &raw.goal.state)] {
         if v.len() != state_dim {
-            return Err(c.err(
-                field,
-                format!(
-                    "a {} state has {state_dim} components, got {}",
-                    raw.system,
-                    v.len()
-                ),
-            ));
+            return Err(c.err(field, format!("a {} state has {state_dim} components, got {}", raw.system, v.len())));
         }
         for (i, x) in v.iter().enumerate() {
             c.finite(&format!("{field}[{i}]"), *x)?;
@@ -186,10 +152,9 @@ pub(crate) fn validate(raw: RawScene, file: &Path) -> Result<Scene, SceneError> 
     let control_duration = c.positive("control_duration", raw.control_duration)?;
     let collision_step = c.positive("collision_step", raw.collision_step)?;
     if collision_step > control_duration {
-        return Err(c.err(
-            "collision_step",
-            format!("{collision_step} is longer than control_duration {control_duration}"),
-        ));
+        return Err(
+            c.err("collision_step", format!("{collision_step} is longer than control_duration {control_duration}"))
+        );
     }
     let sst = SstParams {
         selection_radius: c.positive("sst.selection_radius", raw.sst.selection_radius)?,
@@ -197,10 +162,7 @@ pub(crate) fn validate(raw: RawScene, file: &Path) -> Result<Scene, SceneError> 
         goal_bias: c.non_negative("sst.goal_bias", raw.sst.goal_bias)?,
     };
     if sst.goal_bias > 1.0 {
-        return Err(c.err(
-            "sst.goal_bias",
-            format!("is a probability, got {}", sst.goal_bias),
-        ));
+        return Err(c.err("sst.goal_bias", format!("is a probability, got {}", sst.goal_bias)));
     }
 
     let scene = Scene {
