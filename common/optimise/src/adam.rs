@@ -52,15 +52,8 @@ mod tests {
     fn first_step_moves_by_the_learning_rate_against_the_gradient() {
         // With zero moments, bias correction makes the first step exactly −lr·sign(g).
         let s = AdamStep::new(&AdamSettings::default(), 1);
-        let (mut u, mut m, mut v) = (
-            Control::<2>::new(0.5, 0.0),
-            Control::<2>::zeros(),
-            Control::<2>::zeros(),
-        );
+        let (mut u, mut m, mut v) = (Control::<2>::new(0.5, 0.0), Control::<2>::zeros(), Control::<2>::zeros());
         s.apply(&mut u, &mut m, &mut v, &Control::<2>::new(3.0, -0.01));
-        assert!(
-            (u[0] - 0.45).abs() < 1e-6 && (u[1] - 0.05).abs() < 1e-5,
-            "{u}"
-        );
+        assert!((u[0] - 0.45).abs() < 1e-6 && (u[1] - 0.05).abs() < 1e-5, "{u}");
     }
 }

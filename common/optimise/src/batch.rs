@@ -39,9 +39,7 @@ impl<const NX: usize, const NU: usize> Candidates<NX, NU> {
 
     /// The rows that target `child`, with their controls, in sample order.
     pub fn for_child(&self, child: usize) -> impl Iterator<Item = (usize, &Control<NU>)> + '_ {
-        (child..self.controls.len())
-            .step_by(self.children.max(1))
-            .map(move |r| (r, &self.controls[r]))
+        (child..self.controls.len()).step_by(self.children.max(1)).map(move |r| (r, &self.controls[r]))
     }
 }
 
@@ -67,12 +65,7 @@ where
     /// An optimiser, or the first bad setting.
     pub fn new(system: S, loss: L, settings: OptimiserSettings) -> Result<Self, OptimiseError> {
         let sigma = settings.validate::<NX>()?;
-        Ok(RecoveryOptimiser {
-            system,
-            loss,
-            settings,
-            sigma,
-        })
+        Ok(RecoveryOptimiser { system, loss, settings, sigma })
     }
 
     pub fn settings(&self) -> &OptimiserSettings {
@@ -99,13 +92,7 @@ where
         deadline: Option<Instant>,
     ) -> Result<Candidates<NX, NU>, OptimiseError> {
         check_finite(|| "the predicted state".into(), predicted.as_slice())?;
-        let samples = sample_around(
-            &self.system,
-            predicted,
-            &self.sigma,
-            self.settings.samples,
-            seed,
-        );
+        let samples = sample_around(&self.system, predicted, &self.sigma, self.settings.samples, seed);
         self.optimise_samples(samples, children, deadline)
     }
 
@@ -127,19 +114,14 @@ where
         }
         for (j, ch) in children.iter().enumerate() {
             check_finite(|| format!("the state of child {j}"), ch.state.as_slice())?;
-            check_finite(
-                || format!("the edge control of child {j}"),
-                ch.control.as_slice(),
-            )?;
+            check_finite(|| format!("the edge control of child {j}"), ch.control.as_slice())?;
         }
         let c = children.len();
         let rows = samples.len() * c;
         let mut controls = vec![Control::<NU>::zeros(); rows];
         let mut errors = vec![f64::INFINITY; rows];
         let threads = rayon::current_num_threads().max(1);
-        let chunk = rows
-            .div_ceil(threads * CHUNKS_PER_THREAD)
-            .max(MIN_CHUNK_ROWS);
+        let chunk = rows.div_ceil(threads * CHUNKS_PER_THREAD).max(MIN_CHUNK_ROWS);
         let iterations = controls
             .par_chunks_mut(chunk)
             .zip(errors.par_chunks_mut(chunk))
@@ -147,13 +129,7 @@ where
             .map(|(k, (u, e))| self.run_chunk(k * chunk, &samples, children, u, e, deadline))
             .min()
             .unwrap_or(0);
-        Ok(Candidates {
-            children: c,
-            samples,
-            controls,
-            errors,
-            iterations,
-        })
+        Ok(Candidates { children: c, samples, controls, errors, iterations })
     }
 
     /// Optimises the rows `first..first + best_u.len()`, all rows one Adam step at a time
@@ -173,9 +149,7 @@ where
         let dt = self.settings.control_duration;
         let sys = &self.system;
         // Working state of the rows: three buffers per chunk, reused by every step.
-        let mut u: Vec<Control<NU>> = (0..n)
-            .map(|i| sys.clamp_control(&children[(first + i) % c].control))
-            .collect();
+        let mut u: Vec<Control<NU>> = (0..n).map(|i| sys.clamp_control(&children[(first + i) % c].control)).collect();
         let mut m = vec![Control::<NU>::zeros(); n];
         let mut v = vec![Control::<NU>::zeros(); n];
         best_u.copy_from_slice(&u);
@@ -185,8 +159,7 @@ where
             let step = AdamStep::new(&self.settings.adam, t);
             let (mut s, mut j) = (first / c, first % c);
             for i in 0..n {
-                let (l, g) =
-                    row_gradient(sys, &self.loss, &samples[s], &u[i], &children[j].state, dt);
+                let (l, g) = row_gradient(sys, &self.loss, &samples[s], &u[i], &children[j].state, dt);
                 if l < best_l[i] {
                     best_l[i] = l;
                     best_u[i] = u[i];
@@ -207,9 +180,7 @@ where
         // The last update is scored too, so every completed step can be the best.
         let (mut s, mut j) = (first / c, first % c);
         for i in 0..n {
-            let l = self
-                .loss
-                .value(&sys.propagate(&samples[s], &u[i], dt), &children[j].state);
+            let l = self.loss.value(&sys.propagate(&samples[s], &u[i], dt), &children[j].state);
             if l < best_l[i] {
                 best_l[i] = l;
                 best_u[i] = u[i];

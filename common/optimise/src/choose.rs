@@ -49,29 +49,20 @@ where
     V: Fn(&State<NX>, &Control<NU>) -> bool,
 {
     if child_index >= candidates.children {
-        return Err(OptimiseError::ChildOutOfRange {
-            index: child_index,
-            children: candidates.children,
-        });
+        return Err(OptimiseError::ChildOutOfRange { index: child_index, children: candidates.children });
     }
     check_finite(|| "the observed state".into(), observed.as_slice())?;
-    let score =
-        |u: &Control<NU>| loss.value(&system.propagate(observed, u, duration), &child.state);
+    let score = |u: &Control<NU>| loss.value(&system.propagate(observed, u, duration), &child.state);
     let nominal_loss = score(&child.control);
     let nominal_valid = valid(observed, &child.control);
 
     // Every candidate that beats the nominal control, best first.
     let rows: Vec<usize> = candidates.for_child(child_index).map(|(r, _)| r).collect();
-    let mut better: Vec<(f64, usize)> = rows
-        .par_iter()
-        .map(|&r| (score(&candidates.controls[r]), r))
-        .filter(|(l, _)| *l < nominal_loss)
-        .collect();
+    let mut better: Vec<(f64, usize)> =
+        rows.par_iter().map(|&r| (score(&candidates.controls[r]), r)).filter(|(l, _)| *l < nominal_loss).collect();
     better.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
 
-    let pick = better
-        .into_iter()
-        .find(|&(_, r)| valid(observed, &candidates.controls[r]));
+    let pick = better.into_iter().find(|&(_, r)| valid(observed, &candidates.controls[r]));
     Ok(match pick {
         Some((l, row)) => Choice {
             control: candidates.controls[row],
@@ -121,46 +112,28 @@ mod tests {
     fn the_chosen_control_is_never_worse_than_the_nominal_one() {
         let c = car();
         let loss = CarLoss::default();
-        let opt = RecoveryOptimiser::new(
-            c.clone(),
-            loss,
-            settings(200, vec![0.0025, 0.0025, 0.025], 10),
-        )
-        .unwrap();
+        let opt = RecoveryOptimiser::new(c.clone(), loss, settings(200, vec![0.0025, 0.0025, 0.025], 10)).unwrap();
         let mut r = rng::stream(21, 0);
         let mut optimised = 0;
         for t in 0..60 {
             let x = c.sample_state(&mut r, &[-3.0, -3.0, 0.0], &[3.0, 3.0, 0.0]);
             let u = c.sample_control(&mut r);
-            let child = Child {
-                state: c.propagate(&x, &u, 1.0),
-                control: u,
-            };
+            let child = Child { state: c.propagate(&x, &u, 1.0), control: u };
             let cand = opt.optimise(&x, &[child], t, None).unwrap();
             let n = Normal::new(0.0, 1.0).unwrap();
-            let observed = x + State::<3>::new(
-                0.0025 * n.sample(&mut r),
-                0.0025 * n.sample(&mut r),
-                0.025 * n.sample(&mut r),
-            );
-            let ch =
-                choose_control(&c, &loss, 1.0, &cand, 0, &child, &observed, |_, _| true).unwrap();
+            let observed =
+                x + State::<3>::new(0.0025 * n.sample(&mut r), 0.0025 * n.sample(&mut r), 0.025 * n.sample(&mut r));
+            let ch = choose_control(&c, &loss, 1.0, &cand, 0, &child, &observed, |_, _| true).unwrap();
             let nominal = loss.value(&c.propagate(&observed, &u, 1.0), &child.state);
             assert_eq!(ch.nominal_loss, nominal);
             assert!(ch.loss <= nominal);
-            assert_eq!(
-                ch.loss,
-                loss.value(&c.propagate(&observed, &ch.control, 1.0), &child.state)
-            );
+            assert_eq!(ch.loss, loss.value(&c.propagate(&observed, &ch.control, 1.0), &child.state));
             if let ChoiceSource::Optimised { row } = ch.source {
                 assert_eq!(ch.control, cand.controls[row]);
                 optimised += 1;
             }
         }
-        assert!(
-            optimised > 50,
-            "only {optimised} of 60 picks were optimised controls"
-        );
+        assert!(optimised > 50, "only {optimised} of 60 picks were optimised controls");
     }
 
     #[test]
@@ -171,59 +144,20 @@ mod tests {
         let opt = RecoveryOptimiser::new(d.clone(), SquaredEuclidean, s).unwrap();
         let x = State::<6>::from_column_slice(&[0.0, 0.0, 1.0, 0.1, 0.0, 0.0]);
         let u = Control::<3>::new(0.0, 0.1, 0.0);
-        let child = Child {
-            state: d.propagate(&x, &u, 1.0),
-            control: u,
-        };
+        let child = Child { state: d.propagate(&x, &u, 1.0), control: u };
         let cand = opt.optimise(&x, &[child], 0, None).unwrap();
         let mut observed = x;
         observed[4] += 0.006;
         let nominal_only = |_: &State<6>, v: &Control<3>| *v == u;
-        let ch = choose_control(
-            &d,
-            &SquaredEuclidean,
-            1.0,
-            &cand,
-            0,
-            &child,
-            &observed,
-            nominal_only,
-        )
-        .unwrap();
+        let ch = choose_control(&d, &SquaredEuclidean, 1.0, &cand, 0, &child, &observed, nominal_only).unwrap();
         assert_eq!(ch.source, ChoiceSource::Nominal);
         assert_eq!(ch.control, u);
         assert!(ch.nominal_valid);
         // With every edge valid an optimised control wins.
-        let ch = choose_control(
-            &d,
-            &SquaredEuclidean,
-            1.0,
-            &cand,
-            0,
-            &child,
-            &observed,
-            |_, _| true,
-        )
-        .unwrap();
+        let ch = choose_control(&d, &SquaredEuclidean, 1.0, &cand, 0, &child, &observed, |_, _| true).unwrap();
         assert!(matches!(ch.source, ChoiceSource::Optimised { .. }) && ch.loss < ch.nominal_loss);
-        let e = choose_control(
-            &d,
-            &SquaredEuclidean,
-            1.0,
-            &cand,
-            1,
-            &child,
-            &observed,
-            |_, _| true,
-        )
-        .unwrap_err();
-        assert_eq!(
-            e,
-            OptimiseError::ChildOutOfRange {
-                index: 1,
-                children: 1
-            }
-        );
+        let e = choose_control(&d, &SquaredEuclidean, 1.0, &cand, 1, &child, &observed, |_, _| true).unwrap_err();
+        assert_eq!(e, OptimiseError::ChildOutOfRange { index: 1, children: 1 });
     }
 
     #[test]
@@ -234,37 +168,13 @@ mod tests {
             min: [-5.0, -5.0, 0.0],
             max: [5.0, 5.0, 0.0],
             robot_radius: 0.1,
-            obstacles: vec![Obstacle::Ball {
-                center: [0.5, 0.0, 0.0],
-                radius: 0.1,
-            }],
+            obstacles: vec![Obstacle::Ball { center: [0.5, 0.0, 0.0], radius: 0.1 }],
         };
         let x = State::<3>::new(0.0, 0.0, 0.0);
         // Drives through the obstacle and out again: only the middle of the edge collides.
-        assert!(!edge_valid(
-            &c,
-            &world,
-            &x,
-            &Control::<2>::new(0.95, 0.0),
-            1.0,
-            0.05
-        ));
-        assert!(edge_valid(
-            &c,
-            &world,
-            &x,
-            &Control::<2>::new(-0.2, 0.0),
-            1.0,
-            0.05
-        ));
+        assert!(!edge_valid(&c, &world, &x, &Control::<2>::new(0.95, 0.0), 1.0, 0.05));
+        assert!(edge_valid(&c, &world, &x, &Control::<2>::new(-0.2, 0.0), 1.0, 0.05));
         let far = State::<3>::new(4.9, 0.0, 0.0);
-        assert!(!edge_valid(
-            &c,
-            &world,
-            &far,
-            &Control::<2>::new(0.5, 0.0),
-            1.0,
-            0.05
-        ));
+        assert!(!edge_valid(&c, &world, &far, &Control::<2>::new(0.5, 0.0), 1.0, 0.05));
     }
 }

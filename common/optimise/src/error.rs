@@ -20,11 +20,7 @@ pub enum OptimiseError {
     #[error("no children: at least one (child state, edge control) pair is needed")]
     NoChildren,
     #[error("{what} has a non-finite component {index} = {value}")]
-    NonFinite {
-        what: String,
-        index: usize,
-        value: f64,
-    },
+    NonFinite { what: String, index: usize, value: f64 },
     #[error("child index {index} is out of range: there are {children} children")]
     ChildOutOfRange { index: usize, children: usize },
 }
@@ -33,10 +29,6 @@ pub enum OptimiseError {
 pub(crate) fn check_finite(what: impl FnOnce() -> String, v: &[f64]) -> Result<(), OptimiseError> {
     match v.iter().position(|x| !x.is_finite()) {
         None => Ok(()),
-        Some(index) => Err(OptimiseError::NonFinite {
-            what: what(),
-            index,
-            value: v[index],
-        }),
+        Some(index) => Err(OptimiseError::NonFinite { what: what(), index, value: v[index] }),
     }
 }

@@ -50,11 +50,7 @@ impl TerminalLoss<3> for CarLoss {
         let s = r + self.angle_weight * dth.abs();
         // d(s²) = 2s·ds; ds/dΔxy = Δxy / r, ds/dΔθ = w·sign(Δθ).
         let gr = if r > 0.0 { 2.0 * s / r } else { 0.0 };
-        let gth = if dth != 0.0 {
-            2.0 * s * self.angle_weight * dth.signum()
-        } else {
-            0.0
-        };
+        let gth = if dth != 0.0 { 2.0 * s * self.angle_weight * dth.signum() } else { 0.0 };
         (s * s, State::<3>::new(gr * dx, gr * dy, gth))
     }
 }
@@ -82,11 +78,7 @@ mod tests {
     use approx::assert_relative_eq;
 
     /// Central differences of the loss with respect to the end state.
-    fn numeric<const NX: usize, L: TerminalLoss<NX>>(
-        l: &L,
-        e: &State<NX>,
-        t: &State<NX>,
-    ) -> State<NX> {
+    fn numeric<const NX: usize, L: TerminalLoss<NX>>(l: &L, e: &State<NX>, t: &State<NX>) -> State<NX> {
         let h = 1e-7;
         State::<NX>::from_fn(|i, _| {
             let (mut p, mut m) = (*e, *e);
@@ -111,11 +103,7 @@ mod tests {
         }
         // Across the wrap the angular part is the short way round: 2π − 6.1.
         let e = State::<3>::new(1.0, -2.0, -3.1);
-        assert_relative_eq!(
-            l.value(&e, &t),
-            (0.5f64 * (std::f64::consts::TAU - 6.2)).powi(2),
-            epsilon = 1e-12
-        );
+        assert_relative_eq!(l.value(&e, &t), (0.5f64 * (std::f64::consts::TAU - 6.2)).powi(2), epsilon = 1e-12);
         assert_eq!(l.value_and_gradient(&t, &t), (0.0, State::<3>::zeros()));
     }
 
@@ -126,9 +114,6 @@ mod tests {
         let (v, g) = SquaredEuclidean.value_and_gradient(&e, &t);
         assert_relative_eq!(v, (e - t).norm_squared());
         assert_relative_eq!(g, numeric(&SquaredEuclidean, &e, &t), epsilon = 1e-6);
-        assert_relative_eq!(
-            TerminalLoss::<6>::distance(&SquaredEuclidean, &e, &t),
-            (e - t).norm()
-        );
+        assert_relative_eq!(TerminalLoss::<6>::distance(&SquaredEuclidean, &e, &t), (e - t).norm());
     }
 }

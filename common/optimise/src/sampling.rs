@@ -17,18 +17,16 @@ pub(crate) fn sample_around<const NX: usize, const NU: usize, S: System<NX, NU>>
     seed: u64,
 ) -> Vec<State<NX>> {
     let mut out = vec![*predicted; b];
-    out.par_chunks_mut(SAMPLE_CHUNK)
-        .enumerate()
-        .for_each(|(k, chunk)| {
-            let mut r = rng::stream(seed, k as u64);
-            for (i, s) in chunk.iter_mut().enumerate() {
-                if k == 0 && i == 0 {
-                    continue; // the prediction itself
-                }
-                let noise = State::<NX>::from_fn(|_, _| StandardNormal.sample(&mut r));
-                *s = system.normalize(predicted + sigma.component_mul(&noise));
+    out.par_chunks_mut(SAMPLE_CHUNK).enumerate().for_each(|(k, chunk)| {
+        let mut r = rng::stream(seed, k as u64);
+        for (i, s) in chunk.iter_mut().enumerate() {
+            if k == 0 && i == 0 {
+                continue; // the prediction itself
             }
-        });
+            let noise = State::<NX>::from_fn(|_, _| StandardNormal.sample(&mut r));
+            *s = system.normalize(predicted + sigma.component_mul(&noise));
+        }
+    });
     out
 }
 
@@ -68,10 +66,7 @@ mod tests {
     fn same_seed_same_batch_whatever_the_thread_count() {
         let p = State::<6>::zeros();
         let sigma = State::<6>::repeat(0.1);
-        let one = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .build()
-            .unwrap();
+        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
         let a = one.install(|| sample_around(&di(), &p, &sigma, 2500, 9));
         let b = sample_around(&di(), &p, &sigma, 2500, 9);
         assert_eq!(a, b);

@@ -14,12 +14,7 @@ pub struct AdamSettings {
 
 impl Default for AdamSettings {
     fn default() -> Self {
-        AdamSettings {
-            learning_rate: 0.05,
-            beta1: 0.9,
-            beta2: 0.999,
-            epsilon: 1e-8,
-        }
+        AdamSettings { learning_rate: 0.05, beta1: 0.9, beta2: 0.999, epsilon: 1e-8 }
     }
 }
 
@@ -40,13 +35,7 @@ pub struct OptimiserSettings {
 impl OptimiserSettings {
     /// The paper's tracking settings (b = 5000, 25 Adam steps, lr 0.05) with σ given.
     pub fn paper(sigma: Vec<f64>, control_duration: f64) -> Self {
-        OptimiserSettings {
-            samples: 5000,
-            sigma,
-            iterations: 25,
-            adam: AdamSettings::default(),
-            control_duration,
-        }
+        OptimiserSettings { samples: 5000, sigma, iterations: 25, adam: AdamSettings::default(), control_duration }
     }
 
     /// Checks every setting; returns σ as a state vector.
@@ -55,20 +44,10 @@ impl OptimiserSettings {
             return Err(OptimiseError::NoSamples);
         }
         if self.sigma.len() != NX {
-            return Err(OptimiseError::SigmaDimension {
-                expected: NX,
-                got: self.sigma.len(),
-            });
+            return Err(OptimiseError::SigmaDimension { expected: NX, got: self.sigma.len() });
         }
-        if let Some(index) = self
-            .sigma
-            .iter()
-            .position(|s| !(s.is_finite() && *s >= 0.0))
-        {
-            return Err(OptimiseError::BadSigma {
-                index,
-                value: self.sigma[index],
-            });
+        if let Some(index) = self.sigma.iter().position(|s| !(s.is_finite() && *s >= 0.0)) {
+            return Err(OptimiseError::BadSigma { index, value: self.sigma[index] });
         }
         let a = &self.adam;
         if !(a.learning_rate.is_finite() && a.learning_rate > 0.0) {

@@ -131,7 +131,8 @@ pub fn run(a: OptimiserBenchArgs) -> Result<ExitCode> {
 
 /// The table with the machine and the command, as committed evidence.
 fn markdown(a: &OptimiserBenchArgs, table: &[(usize, usize, f64, f64, f64)]) -> String {
-    let mut m = String::from("| b | threads | median (ms) | min (ms) | max (ms) | row-steps/s |\n|---|---|---|---|---|---|\n");
+    let mut m =
+        String::from("| b | threads | median (ms) | min (ms) | max (ms) | row-steps/s |\n|---|---|---|---|---|---|\n");
     for (b, n, med, lo, hi) in table {
         let rate = (*b * a.iterations) as f64 / (med / 1e3);
         let _ = writeln!(m, "| {b} | {n} | {med:.2} | {lo:.2} | {hi:.2} | {:.1} M |", rate / 1e6);
@@ -141,16 +142,30 @@ fn markdown(a: &OptimiserBenchArgs, table: &[(usize, usize, f64, f64, f64)]) -> 
         "\nMachine: {} ({} logical CPUs), load average at the end: {}.",
         cpu_model(),
         std::thread::available_parallelism().map_or(0, |n| n.get()),
-        std::fs::read_to_string("/proc/loadavg").unwrap_or_default().split_whitespace().take(3).collect::<Vec<_>>().join(" ")
+        std::fs::read_to_string("/proc/loadavg")
+            .unwrap_or_default()
+            .split_whitespace()
+            .take(3)
+            .collect::<Vec<_>>()
+            .join(" ")
     );
     let _ = writeln!(m, "Command: `{}`", std::env::args().collect::<Vec<_>>().join(" "));
-    let _ = writeln!(m, "{} timed repetitions per cell after 2 warm-up rounds, interleaved; one call = sampling + optimisation.", a.repetitions);
+    let _ = writeln!(
+        m,
+        "{} timed repetitions per cell after 2 warm-up rounds, interleaved; one call = sampling + optimisation.",
+        a.repetitions
+    );
     m
 }
 
 fn cpu_model() -> String {
     std::fs::read_to_string("/proc/cpuinfo")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split(':').nth(1)).map(|s| s.trim().to_string()))
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_string())
+        })
         .unwrap_or_else(|| "unknown CPU".into())
 }

@@ -97,11 +97,7 @@ pub(crate) fn resolve_scene(given: Option<&Path>, default: &str) -> Result<Scene
 fn run_tracking(a: TrackingArgs) -> Result<ExitCode> {
     let scene = resolve_scene(a.scene.as_deref(), a.system.default_scene())?;
     if !a.system.matches(&scene.system) {
-        bail!(
-            "scene {} is not a {:?} scene",
-            scene.source.display(),
-            a.system
-        );
+        bail!("scene {} is not a {:?} scene", scene.source.display(), a.system);
     }
     if !(a.sample_sigma_scale.is_finite() && a.sample_sigma_scale >= 0.0) {
         bail!("--sample-sigma-scale must be finite and >= 0, got {}", a.sample_sigma_scale);
@@ -112,10 +108,7 @@ fn run_tracking(a: TrackingArgs) -> Result<ExitCode> {
         steps: a.steps,
         samples: a.samples,
         iterations: a.iterations,
-        adam: AdamSettings {
-            learning_rate: a.lr,
-            ..AdamSettings::default()
-        },
+        adam: AdamSettings { learning_rate: a.lr, ..AdamSettings::default() },
         sample_sigma: Some(sample_sigma),
         ..TrackingConfig::paper(scene, a.trials, a.seed, a.out.clone())
     };

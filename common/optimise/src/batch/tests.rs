@@ -15,22 +15,11 @@ pub(crate) fn car() -> KinematicCar {
 }
 
 pub(crate) fn di() -> DoubleIntegrator {
-    DoubleIntegrator {
-        velocity: [-0.5, 0.5],
-        acceleration: [-0.2, 0.2],
-        position_weight: 1.0,
-        velocity_weight: 1.0,
-    }
+    DoubleIntegrator { velocity: [-0.5, 0.5], acceleration: [-0.2, 0.2], position_weight: 1.0, velocity_weight: 1.0 }
 }
 
 pub(crate) fn settings(samples: usize, sigma: Vec<f64>, iterations: usize) -> OptimiserSettings {
-    OptimiserSettings {
-        samples,
-        sigma,
-        iterations,
-        adam: AdamSettings::default(),
-        control_duration: 1.0,
-    }
+    OptimiserSettings { samples, sigma, iterations, adam: AdamSettings::default(), control_duration: 1.0 }
 }
 
 /// A random car task: a start, a nominal control and the child it reaches.
@@ -38,13 +27,7 @@ fn car_task(r: &mut rng::Rng) -> (State<3>, Child<3, 2>) {
     let c = car();
     let x = c.sample_state(r, &[-2.0, -2.0, 0.0], &[2.0, 2.0, 0.0]);
     let u = Control::<2>::new(r.random_range(0.2..0.9), r.random_range(-0.25..0.25));
-    (
-        x,
-        Child {
-            state: c.propagate(&x, &u, 1.0),
-            control: u,
-        },
-    )
+    (x, Child { state: c.propagate(&x, &u, 1.0), control: u })
 }
 
 #[test]
@@ -64,11 +47,7 @@ fn row_gradient_matches_finite_differences_of_the_loss() {
             up[k] += h;
             um[k] -= h;
             let num = (f(up) - f(um)) / (2.0 * h);
-            assert!(
-                (g[k] - num).abs() < 1e-5 * (1.0 + num.abs()),
-                "component {k}: {} vs {num}",
-                g[k]
-            );
+            assert!((g[k] - num).abs() < 1e-5 * (1.0 + num.abs()), "component {k}: {} vs {num}", g[k]);
         }
 
         let x6 = d.sample_state(&mut r, &[-2.0; 3], &[2.0; 3]);
@@ -95,12 +74,7 @@ fn adam_steps_reduce_the_loss_on_random_rows() {
     let mut s = settings(50, vec![0.01, 0.01, 0.05], 15);
     s.adam.learning_rate = 0.005;
     let opt = RecoveryOptimiser::new(car(), CarLoss::default(), s.clone()).unwrap();
-    let none = RecoveryOptimiser::new(
-        car(),
-        CarLoss::default(),
-        OptimiserSettings { iterations: 0, ..s },
-    )
-    .unwrap();
+    let none = RecoveryOptimiser::new(car(), CarLoss::default(), OptimiserSettings { iterations: 0, ..s }).unwrap();
     for t in 0..trials {
         let (x, ch) = car_task(&mut r);
         let a = opt.optimise(&x, &[ch], t, None).unwrap();
@@ -119,10 +93,7 @@ fn adam_steps_reduce_the_loss_on_random_rows() {
         // Row 0 starts on the prediction, from which the nominal control is exact.
         assert!(b.errors[0] < 1e-20);
     }
-    assert!(
-        improved > trials * 49 * 9 / 10,
-        "only {improved} rows improved"
-    );
+    assert!(improved > trials * 49 * 9 / 10, "only {improved} rows improved");
 }
 
 #[test]
@@ -130,23 +101,16 @@ fn a_perturbed_car_recovers_where_the_nominal_control_does_not() {
     let c = car();
     let x = State::<3>::new(0.5, -1.0, 0.4);
     let u = Control::<2>::new(0.6, 0.1);
-    let ch = Child {
-        state: c.propagate(&x, &u, 1.0),
-        control: u,
-    };
+    let ch = Child { state: c.propagate(&x, &u, 1.0), control: u };
     // Set back 0.05 s along its own arc: reachable exactly by driving 5% faster.
     let start = c.propagate(&x, &u, -0.05);
-    let opt = RecoveryOptimiser::new(c.clone(), CarLoss::default(), settings(1, vec![0.0; 3], 60))
-        .unwrap();
+    let opt = RecoveryOptimiser::new(c.clone(), CarLoss::default(), settings(1, vec![0.0; 3], 60)).unwrap();
     let res = opt.optimise_samples(vec![start], &[ch], None).unwrap();
     let loss = CarLoss::default();
     let nominal = loss.distance(&c.propagate(&start, &u, 1.0), &ch.state);
     let recovered = loss.distance(&c.propagate(&start, &res.controls[0], 1.0), &ch.state);
     assert!(nominal > 0.03, "{nominal}");
-    assert!(
-        recovered < 0.003,
-        "recovered to {recovered}, nominal {nominal}"
-    );
+    assert!(recovered < 0.003, "recovered to {recovered}, nominal {nominal}");
     assert!((res.errors[0].sqrt() - recovered).abs() < 1e-12);
 }
 
@@ -155,10 +119,7 @@ fn a_perturbed_double_integrator_recovers_where_the_nominal_control_does_not() {
     let d = di();
     let x = State::<6>::from_column_slice(&[0.0, 1.0, 0.5, 0.1, -0.2, 0.0]);
     let u = Control::<3>::new(0.1, 0.05, -0.1);
-    let ch = Child {
-        state: d.propagate(&x, &u, 1.0),
-        control: u,
-    };
+    let ch = Child { state: d.propagate(&x, &u, 1.0), control: u };
     // A velocity error w with position error −w/2 is exactly recoverable by a −w change.
     let w = nalgebra::Vector3::new(0.02, -0.03, 0.01);
     let mut start = x;
@@ -166,49 +127,28 @@ fn a_perturbed_double_integrator_recovers_where_the_nominal_control_does_not() {
         start[i] -= 0.5 * w[i];
         start[i + 3] += w[i];
     }
-    let opt =
-        RecoveryOptimiser::new(d.clone(), SquaredEuclidean, settings(1, vec![0.0; 6], 60)).unwrap();
+    let opt = RecoveryOptimiser::new(d.clone(), SquaredEuclidean, settings(1, vec![0.0; 6], 60)).unwrap();
     let res = opt.optimise_samples(vec![start], &[ch], None).unwrap();
     let nominal = (d.propagate(&start, &u, 1.0) - ch.state).norm();
     let recovered = (d.propagate(&start, &res.controls[0], 1.0) - ch.state).norm();
     assert!(nominal > 0.03, "{nominal}");
-    assert!(
-        recovered < 0.003,
-        "recovered to {recovered}, nominal {nominal}"
-    );
+    assert!(recovered < 0.003, "recovered to {recovered}, nominal {nominal}");
 }
 
 #[test]
 fn rows_pair_every_sample_with_every_child() {
     let c = car();
     let x = State::<3>::new(0.0, 0.0, 0.0);
-    let kids: Vec<Child<3, 2>> = [
-        Control::<2>::new(0.5, 0.2),
-        Control::<2>::new(0.8, -0.2),
-        Control::<2>::new(-0.1, 0.0),
-    ]
-    .iter()
-    .map(|u| Child {
-        state: c.propagate(&x, u, 1.0),
-        control: *u,
-    })
-    .collect();
-    let opt = RecoveryOptimiser::new(
-        c,
-        CarLoss::default(),
-        settings(7, vec![0.01, 0.01, 0.02], 5),
-    )
-    .unwrap();
+    let kids: Vec<Child<3, 2>> =
+        [Control::<2>::new(0.5, 0.2), Control::<2>::new(0.8, -0.2), Control::<2>::new(-0.1, 0.0)]
+            .iter()
+            .map(|u| Child { state: c.propagate(&x, u, 1.0), control: *u })
+            .collect();
+    let opt = RecoveryOptimiser::new(c, CarLoss::default(), settings(7, vec![0.01, 0.01, 0.02], 5)).unwrap();
     let res = opt.optimise(&x, &kids, 3, None).unwrap();
-    assert_eq!(
-        (res.samples.len(), res.controls.len(), res.errors.len()),
-        (7, 21, 21)
-    );
+    assert_eq!((res.samples.len(), res.controls.len(), res.errors.len()), (7, 21, 21));
     assert_eq!(res.row(2, 1), 7);
-    assert_eq!(
-        res.for_child(1).map(|(r, _)| r).collect::<Vec<_>>(),
-        vec![1, 4, 7, 10, 13, 16, 19]
-    );
+    assert_eq!(res.for_child(1).map(|(r, _)| r).collect::<Vec<_>>(), vec![1, 4, 7, 10, 13, 16, 19]);
     // Row 0 of each child starts on the prediction with that child's own control: exact.
     for j in 0..3 {
         assert!(res.errors[res.row(0, j)] < 1e-20);
@@ -220,17 +160,10 @@ fn results_do_not_depend_on_the_thread_count() {
     let mut r = rng::stream(13, 0);
     let (x, ch) = car_task(&mut r);
     let (_, ch2) = car_task(&mut r);
-    let opt = RecoveryOptimiser::new(
-        car(),
-        CarLoss::default(),
-        settings(1500, vec![0.0025, 0.0025, 0.025], 8),
-    )
-    .unwrap();
+    let opt =
+        RecoveryOptimiser::new(car(), CarLoss::default(), settings(1500, vec![0.0025, 0.0025, 0.025], 8)).unwrap();
     let run = |n: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .unwrap();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
         pool.install(|| opt.optimise(&x, &[ch, ch2], 42, None).unwrap())
     };
     let one = run(1);
@@ -242,12 +175,7 @@ fn results_do_not_depend_on_the_thread_count() {
 fn a_passed_deadline_stops_after_one_step_and_still_scores_rows() {
     let mut r = rng::stream(14, 0);
     let (x, ch) = car_task(&mut r);
-    let opt = RecoveryOptimiser::new(
-        car(),
-        CarLoss::default(),
-        settings(300, vec![0.01, 0.01, 0.05], 1000),
-    )
-    .unwrap();
+    let opt = RecoveryOptimiser::new(car(), CarLoss::default(), settings(300, vec![0.01, 0.01, 0.05], 1000)).unwrap();
     let res = opt.optimise(&x, &[ch], 1, Some(Instant::now())).unwrap();
     assert_eq!(res.iterations, 1);
     assert!(res.errors.iter().all(|e| e.is_finite()));
@@ -258,66 +186,25 @@ fn bad_settings_and_inputs_are_refused_with_a_reason() {
     let s = |f: &dyn Fn(&mut OptimiserSettings)| {
         let mut s = settings(10, vec![0.1, 0.1, 0.1], 5);
         f(&mut s);
-        RecoveryOptimiser::new(car(), CarLoss::default(), s)
-            .map(|_| ())
-            .unwrap_err()
+        RecoveryOptimiser::new(car(), CarLoss::default(), s).map(|_| ()).unwrap_err()
     };
     assert_eq!(s(&|s| s.samples = 0), OptimiseError::NoSamples);
-    assert_eq!(
-        s(&|s| s.sigma[1] = -0.1),
-        OptimiseError::BadSigma {
-            index: 1,
-            value: -0.1
-        }
-    );
-    assert_eq!(
-        s(&|s| s.sigma = vec![0.1; 6]),
-        OptimiseError::SigmaDimension {
-            expected: 3,
-            got: 6
-        }
-    );
-    assert_eq!(
-        s(&|s| s.adam.learning_rate = 0.0),
-        OptimiseError::BadLearningRate(0.0)
-    );
-    assert!(matches!(
-        s(&|s| s.adam.learning_rate = f64::NAN),
-        OptimiseError::BadLearningRate(_)
-    ));
-    assert!(matches!(
-        s(&|s| s.adam.beta2 = 1.0),
-        OptimiseError::BadBeta { name: "beta2", .. }
-    ));
-    assert!(matches!(
-        s(&|s| s.control_duration = -1.0),
-        OptimiseError::BadDuration(_)
-    ));
+    assert_eq!(s(&|s| s.sigma[1] = -0.1), OptimiseError::BadSigma { index: 1, value: -0.1 });
+    assert_eq!(s(&|s| s.sigma = vec![0.1; 6]), OptimiseError::SigmaDimension { expected: 3, got: 6 });
+    assert_eq!(s(&|s| s.adam.learning_rate = 0.0), OptimiseError::BadLearningRate(0.0));
+    assert!(matches!(s(&|s| s.adam.learning_rate = f64::NAN), OptimiseError::BadLearningRate(_)));
+    assert!(matches!(s(&|s| s.adam.beta2 = 1.0), OptimiseError::BadBeta { name: "beta2", .. }));
+    assert!(matches!(s(&|s| s.control_duration = -1.0), OptimiseError::BadDuration(_)));
     let msg = s(&|s| s.sigma[2] = f64::NAN).to_string();
     assert!(msg.contains("sigma[2]") && msg.contains(">= 0"), "{msg}");
     assert!(s(&|s| s.samples = 0).to_string().contains("at least 1"));
 
-    let opt =
-        RecoveryOptimiser::new(car(), CarLoss::default(), settings(10, vec![0.1; 3], 5)).unwrap();
-    let ch = Child {
-        state: State::<3>::zeros(),
-        control: Control::<2>::new(0.5, 0.0),
-    };
+    let opt = RecoveryOptimiser::new(car(), CarLoss::default(), settings(10, vec![0.1; 3], 5)).unwrap();
+    let ch = Child { state: State::<3>::zeros(), control: Control::<2>::new(0.5, 0.0) };
     let nan = State::<3>::new(0.0, f64::NAN, 0.0);
     let e = opt.optimise(&nan, &[ch], 0, None).unwrap_err();
-    assert_eq!(
-        e.to_string(),
-        "the predicted state has a non-finite component 1 = NaN"
-    );
-    assert_eq!(
-        opt.optimise(&State::<3>::zeros(), &[], 0, None)
-            .unwrap_err(),
-        OptimiseError::NoChildren
-    );
+    assert_eq!(e.to_string(), "the predicted state has a non-finite component 1 = NaN");
+    assert_eq!(opt.optimise(&State::<3>::zeros(), &[], 0, None).unwrap_err(), OptimiseError::NoChildren);
     let bad_child = Child { state: nan, ..ch };
-    assert!(opt
-        .optimise(&State::<3>::zeros(), &[bad_child], 0, None)
-        .unwrap_err()
-        .to_string()
-        .contains("child 0"));
+    assert!(opt.optimise(&State::<3>::zeros(), &[bad_child], 0, None).unwrap_err().to_string().contains("child 0"));
 }
