@@ -9,6 +9,7 @@ pub mod ao_est;
 pub mod ao_rrt;
 mod core;
 pub mod grid;
+pub mod picture;
 pub mod planner;
 pub mod problem;
 mod prune;
