@@ -2,6 +2,19 @@
 //! with respect to the end state (the optimiser chains it through ∂Γ/∂u).
 use aura_model::angle;
 use aura_model::State;
+use std::f64::consts::PI;
+
+/// The signed shortest angle `a - b`; skips the floating-point remainder in the common case
+/// of a difference already in (-π, π] (the hot loop evaluates this for every row and step).
+#[inline(always)]
+fn angle_diff(a: f64, b: f64) -> f64 {
+    let d = a - b;
+    if d > -PI && d <= PI {
+        d
+    } else {
+        angle::wrap(d)
+    }
+}
 
 /// A differentiable distance-like loss L(end, target) ≥ 0, zero when they coincide.
 pub trait TerminalLoss<const NX: usize>: Send + Sync + std::fmt::Debug {
@@ -38,14 +51,14 @@ impl TerminalLoss<3> for CarLoss {
         // The same arithmetic as value_and_gradient, so both give identical values.
         let (dx, dy) = (end[0] - target[0], end[1] - target[1]);
         let r = (dx * dx + dy * dy).sqrt();
-        let s = r + self.angle_weight * angle::diff(end[2], target[2]).abs();
+        let s = r + self.angle_weight * angle_diff(end[2], target[2]).abs();
         s * s
     }
 
     #[inline]
     fn value_and_gradient(&self, end: &State<3>, target: &State<3>) -> (f64, State<3>) {
         let (dx, dy) = (end[0] - target[0], end[1] - target[1]);
-        let dth = angle::diff(end[2], target[2]);
+        let dth = angle_diff(end[2], target[2]);
         let r = (dx * dx + dy * dy).sqrt();
         let s = r + self.angle_weight * dth.abs();
         // d(s²) = 2s·ds; ds/dΔxy = Δxy / r, ds/dΔθ = w·sign(Δθ).
