@@ -69,6 +69,7 @@ pub fn run(a: OptimiserBenchArgs) -> Result<ExitCode> {
         })
         .collect::<Result<Vec<_>, _>>()?;
 
+    let load_before = load_average();
     // Warm up every pool and size, then interleave the repetitions so that load from other
     // processes spreads over all configurations alike.
     let mut raw: Vec<(usize, usize, usize, f64)> = Vec::new();
@@ -110,7 +111,7 @@ pub fn run(a: OptimiserBenchArgs) -> Result<ExitCode> {
         let _ = writeln!(csv, "{b},{n},{med:.4},{lo:.4},{hi:.4},{rate:.0}");
     }
     write("optimiser.csv", &csv)?;
-    let md = markdown(&a, &table);
+    let md = markdown(&a, &table, &load_before);
     write("optimiser.md", &md)?;
     let mut chart = LineChart::new(
         format!("Recovery optimiser, car, c = 1, {} Adam steps", a.iterations),
@@ -130,7 +131,7 @@ pub fn run(a: OptimiserBenchArgs) -> Result<ExitCode> {
 }
 
 /// The table with the machine and the command, as committed evidence.
-fn markdown(a: &OptimiserBenchArgs, table: &[(usize, usize, f64, f64, f64)]) -> String {
+fn markdown(a: &OptimiserBenchArgs, table: &[(usize, usize, f64, f64, f64)], load_before: &str) -> String {
     let mut m =
         String::from("| b | threads | median (ms) | min (ms) | max (ms) | row-steps/s |\n|---|---|---|---|---|---|\n");
     for (b, n, med, lo, hi) in table {
@@ -139,16 +140,15 @@ fn markdown(a: &OptimiserBenchArgs, table: &[(usize, usize, f64, f64, f64)]) -> 
     }
     let _ = writeln!(
         m,
-        "\nMachine: {} ({} logical CPUs), load average at the end: {}.",
+        "\nMachine: {} ({} logical CPUs, shared with other work), load average before: {load_before}, after: {}.",
         cpu_model(),
         std::thread::available_parallelism().map_or(0, |n| n.get()),
-        std::fs::read_to_string("/proc/loadavg")
-            .unwrap_or_default()
-            .split_whitespace()
-            .take(3)
-            .collect::<Vec<_>>()
-            .join(" ")
+        load_average()
     );
+    if let Some(best) = table.iter().filter(|r| r.0 == 5000).map(|r| r.2).min_by(f64::total_cmp) {
+        let verdict = if best <= GOAL_MS { "met" } else { "missed" };
+        let _ = writeln!(m, "Goal b = 5000 within {GOAL_MS} ms: {verdict} (best median {best:.2} ms).");
+    }
     let _ = writeln!(m, "Command: `{}`", std::env::args().collect::<Vec<_>>().join(" "));
     let _ = writeln!(
         m,
@@ -156,6 +156,16 @@ fn markdown(a: &OptimiserBenchArgs, table: &[(usize, usize, f64, f64, f64)]) -> 
         a.repetitions
     );
     m
+}
+
+/// The 1, 5 and 15 minute load averages, as the kernel reports them.
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .unwrap_or_default()
+        .split_whitespace()
+        .take(3)
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 fn cpu_model() -> String {
