@@ -35,11 +35,7 @@ impl Group {
     /// A fresh group for run `run_id`: a prefix no other run shares, a root under /tmp.
     pub fn for_run(run_id: u64) -> Group {
         let prefix = format!("aura{run_id:016x}_");
-        Group {
-            root: PathBuf::from(format!("/tmp/aura-iox-{run_id:016x}/")),
-            prefix,
-            base_config: None,
-        }
+        Group { root: PathBuf::from(format!("/tmp/aura-iox-{run_id:016x}/")), prefix, base_config: None }
     }
 
     /// The iceoryx2 configuration every process of the group uses.
@@ -49,13 +45,12 @@ impl Group {
                 let text = path.to_string_lossy();
                 let file = FilePath::new(text.as_bytes())
                     .map_err(|e| GroupError::ConfigFile(text.to_string(), format!("{e:?}")))?;
-                Config::from_file(&file)
-                    .map_err(|e| GroupError::ConfigFile(text.to_string(), format!("{e:?}")))?
+                Config::from_file(&file).map_err(|e| GroupError::ConfigFile(text.to_string(), format!("{e:?}")))?
             }
             None => Config::default(),
         };
-        config.global.prefix = FileName::new(self.prefix.as_bytes())
-            .map_err(|_| GroupError::Prefix(self.prefix.clone()))?;
+        config.global.prefix =
+            FileName::new(self.prefix.as_bytes()).map_err(|_| GroupError::Prefix(self.prefix.clone()))?;
         let root = self.root.to_string_lossy();
         let root = Path::new(root.as_bytes()).map_err(|_| GroupError::Root(root.to_string()))?;
         config.global.set_root_path(&root);
@@ -65,11 +60,7 @@ impl Group {
     /// Creates the root directory, user-only (rwx------), before any process uses it.
     pub fn create_root(&self) -> Result<(), GroupError> {
         let err = |e| GroupError::Io(self.root.display().to_string(), e);
-        std::fs::DirBuilder::new()
-            .recursive(true)
-            .mode(0o700)
-            .create(&self.root)
-            .map_err(err)?;
+        std::fs::DirBuilder::new().recursive(true).mode(0o700).create(&self.root).map_err(err)?;
         std::fs::set_permissions(&self.root, std::fs::Permissions::from_mode(0o700)).map_err(err)
     }
 

@@ -69,28 +69,16 @@ pub struct Header {
 impl Header {
     /// A header stamped now.
     pub fn now(sender: Module, run_id: u64, cycle: u64) -> Self {
-        Header {
-            version: BUS_VERSION,
-            sender: sender as u32,
-            run_id,
-            cycle,
-            stamp_ns: crate::clock::monotonic_ns(),
-        }
+        Header { version: BUS_VERSION, sender: sender as u32, run_id, cycle, stamp_ns: crate::clock::monotonic_ns() }
     }
 
     /// Why a received header is not for us, if it is not.
     pub fn check(&self, run_id: u64) -> Result<(), String> {
         if self.version != BUS_VERSION {
-            return Err(format!(
-                "message layout version {} (this build speaks {BUS_VERSION})",
-                self.version
-            ));
+            return Err(format!("message layout version {} (this build speaks {BUS_VERSION})", self.version));
         }
         if self.run_id != run_id {
-            return Err(format!(
-                "message of run {} (this is run {run_id})",
-                self.run_id
-            ));
+            return Err(format!("message of run {} (this is run {run_id})", self.run_id));
         }
         Ok(())
     }

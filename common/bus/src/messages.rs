@@ -216,22 +216,55 @@ pub const UNIT_ITERATIONS: u32 = 0;
 /// [`Report::unit`]: the budget is wall time in nanoseconds.
 pub const UNIT_NANOSECONDS: u32 = 1;
 
-/// What one module did in one cycle: start and end of its work, its budget, what it got
-/// done, and when its input was published and received (the bus hop latency).
+/// [`Report::what`]: a module's work in a cycle (planning, optimising, simulating).
+pub const WHAT_WORK: u32 = 0;
+/// [`Report::what`]: the synchroniser's decision: last input received → next command sent.
+pub const WHAT_DECISION: u32 = 1;
+/// [`Report::what`] of a hop: the message named arrived (start = its publish stamp,
+/// end = when the receiver took it).
+pub const HOP_COMMAND: u32 = 10;
+pub const HOP_ACTUATION: u32 = 11;
+pub const HOP_PLANT_STATE: u32 = 12;
+pub const HOP_OBSERVATION: u32 = 13;
+pub const HOP_TARGET: u32 = 14;
+pub const HOP_PLAN_SET: u32 = 15;
+pub const HOP_CANDIDATES: u32 = 16;
+
+/// The name of a [`Report::what`] code (CSV and `aura trace`).
+pub fn what_name(what: u32) -> &'static str {
+    match what {
+        WHAT_WORK => "work",
+        WHAT_DECISION => "decision",
+        HOP_COMMAND => "hop:command",
+        HOP_ACTUATION => "hop:actuation",
+        HOP_PLANT_STATE => "hop:plant_state",
+        HOP_OBSERVATION => "hop:observation",
+        HOP_TARGET => "hop:target",
+        HOP_PLAN_SET => "hop:plan_set",
+        HOP_CANDIDATES => "hop:candidates",
+        _ => "unknown",
+    }
+}
+
+/// [`Report::flags`]: the executor held the plant (no command by the deadline, or a
+/// rejected state).
+pub const FLAG_SAFE_HOLD: u32 = 1;
+
+/// One span of one module in one cycle: its work (start, end, budget, what it got done)
+/// or a bus hop (publish stamp → receipt).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
 #[type_name("AuraReport")]
 pub struct Report {
     pub header: Header,
     pub unit: u32,
-    pub _pad: u32,
+    pub what: u32,
     pub start_ns: u64,
     pub end_ns: u64,
     pub budget: u64,
     pub done: u64,
-    /// The publish stamp of the input this work answered, and when it arrived.
-    pub input_stamp_ns: u64,
-    pub input_received_ns: u64,
+    pub flags: u32,
+    pub _pad: u32,
 }
 
 /// [`CycleRecord::source`] and the fallbacks taken.
@@ -339,11 +372,7 @@ pub struct RunSummary {
 
 impl RunSummary {
     pub fn detail_text(&self) -> String {
-        let end = self
-            .detail
-            .iter()
-            .position(|&b| b == 0)
-            .unwrap_or(self.detail.len());
+        let end = self.detail.iter().position(|&b| b == 0).unwrap_or(self.detail.len());
         String::from_utf8_lossy(&self.detail[..end]).into_owned()
     }
 
@@ -366,22 +395,9 @@ mod tests {
     fn type_names_are_explicit() {
         // SAFETY: type_name only returns the string given in #[type_name].
         let names = unsafe {
-            [
-                Command::type_name(),
-                PlantState::type_name(),
-                Actuation::type_name(),
-                Observation::type_name(),
-            ]
+            [Command::type_name(), PlantState::type_name(), Actuation::type_name(), Observation::type_name()]
         };
-        assert_eq!(
-            names,
-            [
-                "AuraCommand",
-                "AuraPlantState",
-                "AuraActuation",
-                "AuraObservation"
-            ]
-        );
+        assert_eq!(names, ["AuraCommand", "AuraPlantState", "AuraActuation", "AuraObservation"]);
     }
 
     /// Sizes a mirror must reproduce (no hidden padding).

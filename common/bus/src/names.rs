@@ -15,24 +15,12 @@ pub struct ServiceSpec {
 }
 
 const fn small(name: &'static str, buffer: usize) -> ServiceSpec {
-    ServiceSpec {
-        name,
-        buffer,
-        history: 0,
-        max_publishers: 4,
-        max_subscribers: 4,
-    }
+    ServiceSpec { name, buffer, history: 0, max_publishers: 4, max_subscribers: 4 }
 }
 
 /// Slices are large: few ports and short buffers keep the preallocated memory small.
 const fn large(name: &'static str) -> ServiceSpec {
-    ServiceSpec {
-        name,
-        buffer: 2,
-        history: 0,
-        max_publishers: 2,
-        max_subscribers: 2,
-    }
+    ServiceSpec { name, buffer: 2, history: 0, max_publishers: 2, max_subscribers: 2 }
 }
 
 /// synchroniser → executor: the control for the next interval.
@@ -44,10 +32,7 @@ pub const PLANT_STATE: ServiceSpec = small("aura/plant_state", 4);
 /// executor → synchroniser: the checked observation.
 pub const OBSERVATION: ServiceSpec = small("aura/observation", 4);
 /// synchroniser → replanner, optimiser: the new root, its children, the prediction.
-pub const TARGET: ServiceSpec = ServiceSpec {
-    max_subscribers: 4,
-    ..large("aura/target")
-};
+pub const TARGET: ServiceSpec = ServiceSpec { max_subscribers: 4, ..large("aura/target") };
 /// replanner → synchroniser: the plan set.
 pub const PLAN_SET: ServiceSpec = large("aura/plan_set");
 /// optimiser → synchroniser: the candidate controls.
@@ -55,31 +40,17 @@ pub const CANDIDATES: ServiceSpec = large("aura/candidates");
 /// replanner → supervisor: the final tree.
 pub const TREE: ServiceSpec = large("aura/tree");
 /// every module → supervisor: per-cycle work reports.
-pub const REPORT: ServiceSpec = ServiceSpec {
-    max_publishers: 12,
-    ..small("aura/report", 512)
-};
+pub const REPORT: ServiceSpec = ServiceSpec { max_publishers: 12, ..small("aura/report", 512) };
 /// synchroniser → supervisor: one record per cycle.
 pub const CYCLE_RECORD: ServiceSpec = small("aura/cycle_record", 512);
 /// synchroniser → supervisor: the run's end and its figures.
 pub const SUMMARY: ServiceSpec = small("aura/summary", 4);
 /// every module → supervisor: sign of life.
-pub const HEARTBEAT: ServiceSpec = ServiceSpec {
-    max_publishers: 12,
-    ..small("aura/heartbeat", 64)
-};
+pub const HEARTBEAT: ServiceSpec = ServiceSpec { max_publishers: 12, ..small("aura/heartbeat", 64) };
 /// supervisor → every module: up / down news.
-pub const HEALTH: ServiceSpec = ServiceSpec {
-    max_subscribers: 12,
-    history: 8,
-    ..small("aura/health", 32)
-};
+pub const HEALTH: ServiceSpec = ServiceSpec { max_subscribers: 12, history: 8, ..small("aura/health", 32) };
 /// supervisor → every module: stop.
-pub const RUN_CONTROL: ServiceSpec = ServiceSpec {
-    max_subscribers: 12,
-    history: 1,
-    ..small("aura/run_control", 4)
-};
+pub const RUN_CONTROL: ServiceSpec = ServiceSpec { max_subscribers: 12, history: 1, ..small("aura/run_control", 4) };
 
 /// Every service, for listings and tests.
 pub const ALL: [ServiceSpec; 14] = [

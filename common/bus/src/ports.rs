@@ -25,19 +25,11 @@ pub enum BusError {
     #[error(transparent)]
     Group(#[from] GroupError),
     #[error("iceoryx2: {what} `{service}`: {detail}")]
-    Iceoryx {
-        what: &'static str,
-        service: String,
-        detail: String,
-    },
+    Iceoryx { what: &'static str, service: String, detail: String },
 }
 
 fn err(what: &'static str, service: &str, e: impl Debug) -> BusError {
-    BusError::Iceoryx {
-        what,
-        service: service.to_string(),
-        detail: format!("{e:?}"),
-    }
+    BusError::Iceoryx { what, service: service.to_string(), detail: format!("{e:?}") }
 }
 
 /// One process's membership of a group: its node and what it stamps messages with.
@@ -59,12 +51,7 @@ impl Bus {
             .config(&config)
             .create::<S>()
             .map_err(|e| err("create node", module.name(), e))?;
-        Ok(Bus {
-            node,
-            config,
-            module,
-            run_id,
-        })
+        Ok(Bus { node, config, module, run_id })
     }
 
     pub fn node(&self) -> &Node<S> {
@@ -100,10 +87,7 @@ impl Bus {
     }
 
     /// The sending side of a fixed-size message service.
-    pub fn outbox<T: Debug + ZeroCopySend + Copy + 'static>(
-        &self,
-        spec: &ServiceSpec,
-    ) -> Result<Outbox<T>, BusError> {
+    pub fn outbox<T: Debug + ZeroCopySend + Copy + 'static>(&self, spec: &ServiceSpec) -> Result<Outbox<T>, BusError> {
         let service = self
             .node
             .service_builder(&Self::service_name(spec)?)
@@ -115,27 +99,14 @@ impl Bus {
             .max_nodes(32)
             .open_or_create()
             .map_err(|e| err("open service", spec.name, e))?;
-        let publisher = service
-            .publisher_builder()
-            .create()
-            .map_err(|e| err("create publisher", spec.name, e))?;
-        let notifier = self
-            .event_service(spec)?
-            .notifier_builder()
-            .create()
-            .map_err(|e| err("create notifier", spec.name, e))?;
-        Ok(Outbox {
-            publisher,
-            notifier,
-            name: spec.name,
-        })
+        let publisher = service.publisher_builder().create().map_err(|e| err("create publisher", spec.name, e))?;
+        let notifier =
+            self.event_service(spec)?.notifier_builder().create().map_err(|e| err("create notifier", spec.name, e))?;
+        Ok(Outbox { publisher, notifier, name: spec.name })
     }
 
     /// The receiving side of a fixed-size message service.
-    pub fn inbox<T: Debug + ZeroCopySend + Copy + 'static>(
-        &self,
-        spec: &ServiceSpec,
-    ) -> Result<Inbox<T>, BusError> {
+    pub fn inbox<T: Debug + ZeroCopySend + Copy + 'static>(&self, spec: &ServiceSpec) -> Result<Inbox<T>, BusError> {
         let service = self
             .node
             .service_builder(&Self::service_name(spec)?)
@@ -152,24 +123,13 @@ impl Bus {
             .buffer_size(spec.buffer)
             .create()
             .map_err(|e| err("create subscriber", spec.name, e))?;
-        let listener = self
-            .event_service(spec)?
-            .listener_builder()
-            .create()
-            .map_err(|e| err("create listener", spec.name, e))?;
-        Ok(Inbox {
-            subscriber,
-            listener,
-            name: spec.name,
-        })
+        let listener =
+            self.event_service(spec)?.listener_builder().create().map_err(|e| err("create listener", spec.name, e))?;
+        Ok(Inbox { subscriber, listener, name: spec.name })
     }
 
     /// The sending side of a slice service: a user header `H` and up to `max_len` records `E`.
-    pub fn slice_outbox<H, E>(
-        &self,
-        spec: &ServiceSpec,
-        max_len: usize,
-    ) -> Result<SliceOutbox<H, E>, BusError>
+    pub fn slice_outbox<H, E>(&self, spec: &ServiceSpec, max_len: usize) -> Result<SliceOutbox<H, E>, BusError>
     where
         H: Debug + ZeroCopySend + Copy + Default + 'static,
         E: Debug + ZeroCopySend + Copy + 'static,
@@ -191,17 +151,9 @@ impl Bus {
             .initial_max_slice_len(max_len.max(1))
             .create()
             .map_err(|e| err("create publisher", spec.name, e))?;
-        let notifier = self
-            .event_service(spec)?
-            .notifier_builder()
-            .create()
-            .map_err(|e| err("create notifier", spec.name, e))?;
-        Ok(SliceOutbox {
-            publisher,
-            notifier,
-            name: spec.name,
-            max_len: max_len.max(1),
-        })
+        let notifier =
+            self.event_service(spec)?.notifier_builder().create().map_err(|e| err("create notifier", spec.name, e))?;
+        Ok(SliceOutbox { publisher, notifier, name: spec.name, max_len: max_len.max(1) })
     }
 
     /// The receiving side of a slice service.
@@ -227,16 +179,9 @@ impl Bus {
             .buffer_size(spec.buffer)
             .create()
             .map_err(|e| err("create subscriber", spec.name, e))?;
-        let listener = self
-            .event_service(spec)?
-            .listener_builder()
-            .create()
-            .map_err(|e| err("create listener", spec.name, e))?;
-        Ok(SliceInbox {
-            subscriber,
-            listener,
-            name: spec.name,
-        })
+        let listener =
+            self.event_service(spec)?.listener_builder().create().map_err(|e| err("create listener", spec.name, e))?;
+        Ok(SliceInbox { subscriber, listener, name: spec.name })
     }
 }
 
@@ -250,17 +195,9 @@ pub struct Outbox<T: Debug + ZeroCopySend + Copy + 'static> {
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Outbox<T> {
     pub fn send(&self, value: T) -> Result<(), BusError> {
-        let sample = self
-            .publisher
-            .loan_uninit()
-            .map_err(|e| err("loan", self.name, e))?;
-        sample
-            .write_payload(value)
-            .send()
-            .map_err(|e| err("send", self.name, e))?;
-        self.notifier
-            .notify_with_custom_event_id(EventId::new(EVENT_SENT))
-            .map_err(|e| err("notify", self.name, e))?;
+        let sample = self.publisher.loan_uninit().map_err(|e| err("loan", self.name, e))?;
+        sample.write_payload(value).send().map_err(|e| err("send", self.name, e))?;
+        self.notifier.notify_with_custom_event_id(EventId::new(EVENT_SENT)).map_err(|e| err("notify", self.name, e))?;
         Ok(())
     }
 }
@@ -281,19 +218,13 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
     /// Consumes the pending wake-ups; returns whether a peer was reported dead.
     pub fn take_events(&self) -> bool {
         let mut died = false;
-        let _ = self
-            .listener
-            .try_wait(|e| died |= e.id == EventId::new(EVENT_PEER_DIED));
+        let _ = self.listener.try_wait(|e| died |= e.id == EventId::new(EVENT_PEER_DIED));
         died
     }
 
     /// The next message, if any.
     pub fn receive(&self) -> Result<Option<T>, BusError> {
-        Ok(self
-            .subscriber
-            .receive()
-            .map_err(|e| err("receive", self.name, e))?
-            .map(|s| *s.payload()))
+        Ok(self.subscriber.receive().map_err(|e| err("receive", self.name, e))?.map(|s| *s.payload()))
     }
 
     /// Every pending message, oldest first.
@@ -308,10 +239,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
 
 /// Publishes a user header and a slice of records.
 #[derive(Debug)]
-pub struct SliceOutbox<
-    H: Debug + ZeroCopySend + Copy + Default + 'static,
-    E: Debug + ZeroCopySend + Copy + 'static,
-> {
+pub struct SliceOutbox<H: Debug + ZeroCopySend + Copy + Default + 'static, E: Debug + ZeroCopySend + Copy + 'static> {
     publisher: Publisher<S, [E], H>,
     notifier: Notifier<S>,
     name: &'static str,
@@ -332,26 +260,18 @@ where
     /// sample and publishes it. Returns how many records were sent.
     pub fn send(&self, header: H, records: &[E]) -> Result<usize, BusError> {
         let n = records.len().min(self.max_len);
-        let mut sample = self
-            .publisher
-            .loan_slice_uninit(n)
-            .map_err(|e| err("loan", self.name, e))?;
+        let mut sample = self.publisher.loan_slice_uninit(n).map_err(|e| err("loan", self.name, e))?;
         *sample.user_header_mut() = header;
         let sample = sample.write_from_slice(&records[..n]);
         sample.send().map_err(|e| err("send", self.name, e))?;
-        self.notifier
-            .notify_with_custom_event_id(EventId::new(EVENT_SENT))
-            .map_err(|e| err("notify", self.name, e))?;
+        self.notifier.notify_with_custom_event_id(EventId::new(EVENT_SENT)).map_err(|e| err("notify", self.name, e))?;
         Ok(n)
     }
 }
 
 /// Receives a user header and a slice of records, read in place.
 #[derive(Debug)]
-pub struct SliceInbox<
-    H: Debug + ZeroCopySend + Copy + Default + 'static,
-    E: Debug + ZeroCopySend + Copy + 'static,
-> {
+pub struct SliceInbox<H: Debug + ZeroCopySend + Copy + Default + 'static, E: Debug + ZeroCopySend + Copy + 'static> {
     subscriber: Subscriber<S, [E], H>,
     listener: Listener<S>,
     name: &'static str,
@@ -372,16 +292,12 @@ where
     /// Consumes the pending wake-ups; returns whether a peer was reported dead.
     pub fn take_events(&self) -> bool {
         let mut died = false;
-        let _ = self
-            .listener
-            .try_wait(|e| died |= e.id == EventId::new(EVENT_PEER_DIED));
+        let _ = self.listener.try_wait(|e| died |= e.id == EventId::new(EVENT_PEER_DIED));
         died
     }
 
     /// The next message, if any, read in place.
     pub fn receive(&self) -> Result<Option<SliceSample<H, E>>, BusError> {
-        self.subscriber
-            .receive()
-            .map_err(|e| err("receive", self.name, e))
+        self.subscriber.receive().map_err(|e| err("receive", self.name, e))
     }
 }

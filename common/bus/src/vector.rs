@@ -17,11 +17,7 @@ pub struct Vector {
 
 impl Default for Vector {
     fn default() -> Self {
-        Vector {
-            dim: 0,
-            _pad: 0,
-            v: [0.0; MAX_DIM],
-        }
+        Vector { dim: 0, _pad: 0, v: [0.0; MAX_DIM] }
     }
 }
 
@@ -29,15 +25,8 @@ impl Vector {
     /// The vector holding `values`; panics beyond [`MAX_DIM`] (a programming error: systems
     /// are checked against it when a scenario is loaded).
     pub fn from_slice(values: &[f64]) -> Self {
-        assert!(
-            values.len() <= MAX_DIM,
-            "vector of {} > {MAX_DIM} numbers",
-            values.len()
-        );
-        let mut out = Vector {
-            dim: values.len() as u32,
-            ..Vector::default()
-        };
+        assert!(values.len() <= MAX_DIM, "vector of {} > {MAX_DIM} numbers", values.len());
+        let mut out = Vector { dim: values.len() as u32, ..Vector::default() };
         out.v[..values.len()].copy_from_slice(values);
         out
     }
@@ -51,10 +40,7 @@ impl Vector {
     /// Whether this vector has exactly `dim` numbers, all finite; the reason if not.
     pub fn check(&self, dim: usize) -> Result<(), String> {
         if self.dim as usize != dim {
-            return Err(format!(
-                "expected {dim} numbers, got dimension {}",
-                self.dim
-            ));
+            return Err(format!("expected {dim} numbers, got dimension {}", self.dim));
         }
         match self.as_slice().iter().position(|x| !x.is_finite()) {
             Some(i) => Err(format!("component {i} is {}", self.v[i])),

@@ -19,11 +19,7 @@ fn fixed_and_slice_messages_round_trip_and_leave_nothing_behind() {
         let rx = bus.inbox::<PlantState>(&names::PLANT_STATE).unwrap();
         let tx = bus.outbox::<PlantState>(&names::PLANT_STATE).unwrap();
         let state = Vector::from_slice(&[1.0, 2.0, 3.0]);
-        tx.send(PlantState {
-            header: bus.header(7),
-            state,
-        })
-        .unwrap();
+        tx.send(PlantState { header: bus.header(7), state }).unwrap();
         let got = rx.receive().unwrap().expect("a message");
         assert_eq!(got.header.cycle, 7);
         assert!(got.header.check(42).is_ok());
@@ -31,12 +27,8 @@ fn fixed_and_slice_messages_round_trip_and_leave_nothing_behind() {
         assert_eq!(got.state, state);
         assert!(rx.receive().unwrap().is_none());
 
-        let prx = bus
-            .slice_inbox::<PlanSetHeader, PlanEntry>(&names::PLAN_SET)
-            .unwrap();
-        let ptx = bus
-            .slice_outbox::<PlanSetHeader, PlanEntry>(&names::PLAN_SET, 4)
-            .unwrap();
+        let prx = bus.slice_inbox::<PlanSetHeader, PlanEntry>(&names::PLAN_SET).unwrap();
+        let ptx = bus.slice_outbox::<PlanSetHeader, PlanEntry>(&names::PLAN_SET, 4).unwrap();
         let entry = |i: u32| PlanEntry {
             plan: 0,
             role: ROLE_PATH,
@@ -45,16 +37,8 @@ fn fixed_and_slice_messages_round_trip_and_leave_nothing_behind() {
             control: Vector::default(),
         };
         let records: Vec<PlanEntry> = (0..6).map(entry).collect();
-        let header = PlanSetHeader {
-            header: bus.header(3),
-            plans: 1,
-            ..Default::default()
-        };
-        assert_eq!(
-            ptx.send(header, &records).unwrap(),
-            4,
-            "cut to the configured size"
-        );
+        let header = PlanSetHeader { header: bus.header(3), plans: 1, ..Default::default() };
+        assert_eq!(ptx.send(header, &records).unwrap(), 4, "cut to the configured size");
         let s = prx.receive().unwrap().expect("a plan set");
         assert_eq!(s.user_header().header.cycle, 3);
         assert_eq!(s.payload(), &records[..4]);
@@ -64,12 +48,7 @@ fn fixed_and_slice_messages_round_trip_and_leave_nothing_behind() {
         assert!(!files.is_empty(), "the group has shared memory");
         for f in files {
             let mode = std::fs::metadata(&f).unwrap().permissions().mode() & 0o777;
-            assert_eq!(
-                mode & 0o077,
-                0,
-                "{} is {mode:o}: readable by others",
-                f.display()
-            );
+            assert_eq!(mode & 0o077, 0, "{} is {mode:o}: readable by others", f.display());
         }
         let root_mode = std::fs::metadata(&g.root).unwrap().permissions().mode() & 0o777;
         assert_eq!(root_mode, 0o700);

@@ -1,0 +1,206 @@
+//! The synchroniser's decision, free of any bus: re-cost the stored solutions from the
+//! observed state, pick π* and its next state, choose the recovery control, or ask for a
+//! restart plan when the observed state has left every plan.
+use crate::plans::Plan;
+use aura_model::{Control, State, System};
+use aura_optimise::{choose_control, edge_valid, Candidates, Child, ChoiceSource, TerminalLoss};
+use aura_planning::Problem;
+
+/// Where the control of a decision comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Source {
+    /// An optimised candidate (row of the candidate batch).
+    Optimised,
+    /// The planner's own edge control.
+    Planner,
+}
+
+/// What to do next.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Decision<const NX: usize, const NU: usize> {
+    /// Follow `plans[plan]`: execute `control` towards `next`.
+    Follow { plan: usize, control: Control<NU>, next: State<NX>, source: Source },
+    /// Plan afresh from the observed state.
+    Restart { reason: String },
+}
+
+/// A plan's cost when the robot stands at `observed` instead of the plan's root: the first
+/// edge is replaced by the metric distance from `observed` to the plan's next state.
+pub fn recost<const NX: usize, const NU: usize, S: System<NX, NU>>(
+    system: &S,
+    plan: &Plan<NX, NU>,
+    observed: &State<NX>,
+) -> f64 {
+    if plan.states.len() < 2 {
+        return f64::INFINITY;
+    }
+    let first = system.distance(&plan.states[0], &plan.states[1]);
+    plan.cost - first + system.distance(observed, &plan.states[1])
+}
+
+/// The metric distance from `observed` to the nearest state of any plan.
+pub fn distance_to_plans<const NX: usize, const NU: usize, S: System<NX, NU>>(
+    system: &S,
+    plans: &[Plan<NX, NU>],
+    observed: &State<NX>,
+) -> f64 {
+    plans.iter().flat_map(|p| p.states.iter()).map(|s| system.distance(observed, s)).fold(f64::INFINITY, f64::min)
+}
+
+/// Paper Alg. 1, synchronisation: decides from the observed state.
+///
+/// `children` are the children the optimiser was given this cycle (the order of its
+/// candidate batch); `candidates` is its batch if it came in time.
+pub fn decide<const NX: usize, const NU: usize, S, L>(
+    problem: &Problem<NX, NU, S>,
+    loss: &L,
+    plans: &[Plan<NX, NU>],
+    children: &[Child<NX, NU>],
+    candidates: Option<&Candidates<NX, NU>>,
+    observed: &State<NX>,
+    restart_threshold: f64,
+) -> Decision<NX, NU>
+where
+    S: System<NX, NU>,
+    L: TerminalLoss<NX>,
+{
+    let system = &problem.system;
+    let usable: Vec<usize> = (0..plans.len()).filter(|&i| plans[i].states.len() >= 2).collect();
+    if usable.is_empty() {
+        return Decision::Restart { reason: "no stored plan has a next state".into() };
+    }
+    let off = distance_to_plans(system, plans, observed);
+    if off > restart_threshold {
+        return Decision::Restart {
+            reason: format!("observed state is {off:.4} from every plan (threshold {restart_threshold})"),
+        };
+    }
+    // π*: the cheapest from here; ties go to the lower index (the planner's order).
+    let best = usable
+        .iter()
+        .copied()
+        .min_by(|&a, &b| {
+            recost(system, &plans[a], observed).total_cmp(&recost(system, &plans[b], observed)).then(a.cmp(&b))
+        })
+        .expect("usable is not empty");
+    let plan = &plans[best];
+    let next = plan.states[1];
+    let dt = problem.control_duration;
+    let valid = |x: &State<NX>, u: &Control<NU>| edge_valid(system, &problem.world, x, u, dt, problem.collision_step);
+    let planner_choice = |reason: &str| {
+        let control = plan.controls[0];
+        if valid(observed, &control) {
+            Decision::Follow { plan: best, control, next, source: Source::Planner }
+        } else {
+            Decision::Restart { reason: format!("the planner's control collides from the observed state ({reason})") }
+        }
+    };
+    let child = children.iter().position(|c| c.state == next);
+    match (candidates, child) {
+        (Some(c), Some(j)) if j < c.children => {
+            // The child's own edge control is the nominal choice inside choose_control.
+            let edge = Child { state: next, control: plan.controls[0] };
+            match choose_control(system, loss, dt, c, j, &edge, observed, valid) {
+                Ok(choice) => match choice.source {
+                    ChoiceSource::Optimised { .. } => {
+                        Decision::Follow { plan: best, control: choice.control, next, source: Source::Optimised }
+                    }
+                    ChoiceSource::Nominal => planner_choice("no better candidate"),
+                },
+                Err(e) => planner_choice(&e.to_string()),
+            }
+        }
+        _ => planner_choice("no candidates for this child"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use aura_model::{CollisionWorld, DoubleIntegrator, SstParams};
+    use aura_optimise::SquaredEuclidean;
+
+    fn problem() -> Problem<6, 3, DoubleIntegrator> {
+        let system = DoubleIntegrator {
+            velocity: [-0.5, 0.5],
+            acceleration: [-0.2, 0.2],
+            position_weight: 1.0,
+            velocity_weight: 1.0,
+        };
+        Problem {
+            system,
+            world: CollisionWorld {
+                min: [-3.0, -3.0, 0.0],
+                max: [3.0, 3.0, 3.0],
+                dims: 3,
+                robot_radius: 0.05,
+                obstacles: vec![],
+            },
+            start: State::<6>::from_column_slice(&[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]),
+            goal: State::<6>::from_column_slice(&[1.0, 0.0, 1.0, 0.0, 0.0, 0.0]),
+            goal_radius: 0.2,
+            control_duration: 1.0,
+            collision_step: 0.1,
+            goal_bias: 0.05,
+            sst: SstParams { selection_radius: 0.3, pruning_radius: 0.1, goal_bias: 0.05 },
+        }
+    }
+
+    fn straight(p: &Problem<6, 3, DoubleIntegrator>, a: f64, n: usize) -> Plan<6, 3> {
+        let u = Control::<3>::new(a, 0.0, 0.0);
+        let mut states = vec![p.start];
+        for _ in 0..n {
+            states.push(p.system.propagate(states.last().unwrap(), &u, 1.0));
+        }
+        let cost = states.windows(2).map(|w| p.system.distance(&w[0], &w[1])).sum();
+        Plan { states, controls: vec![u; n], cost, next_children: vec![] }
+    }
+
+    #[test]
+    fn picks_the_cheapest_plan_from_the_observed_state_and_the_planner_control_without_candidates() {
+        let p = problem();
+        let plans = vec![straight(&p, 0.2, 3), straight(&p, 0.1, 2)];
+        let d = decide(&p, &SquaredEuclidean, &plans, &[], None, &p.start, 0.5);
+        let cheaper =
+            if recost(&p.system, &plans[0], &p.start) <= recost(&p.system, &plans[1], &p.start) { 0 } else { 1 };
+        match d {
+            Decision::Follow { plan, control, source, .. } => {
+                assert_eq!(plan, cheaper);
+                assert_eq!(control, plans[cheaper].controls[0]);
+                assert_eq!(source, Source::Planner);
+            }
+            other => panic!("expected to follow, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn an_observed_state_off_every_plan_asks_for_a_restart() {
+        let p = problem();
+        let plans = vec![straight(&p, 0.2, 3)];
+        let mut far = p.start;
+        far[1] += 1.0;
+        assert!(matches!(decide(&p, &SquaredEuclidean, &plans, &[], None, &far, 0.5), Decision::Restart { .. }));
+    }
+
+    #[test]
+    fn an_optimised_candidate_that_lands_closer_is_chosen() {
+        let p = problem();
+        let plans = vec![straight(&p, 0.1, 2)];
+        let next = plans[0].states[1];
+        // Observed slower than planned: the nominal control now falls short in position
+        // and velocity; a = 0.124 minimises the squared end error from there.
+        let mut observed = p.start;
+        observed[3] -= 0.02;
+        let u = Control::<3>::new(0.124, 0.0, 0.0);
+        let children = vec![Child { state: next, control: plans[0].controls[0] }];
+        let cands =
+            Candidates { children: 1, samples: vec![observed], controls: vec![u], errors: vec![0.0], iterations: 1 };
+        match decide(&p, &SquaredEuclidean, &plans, &children, Some(&cands), &observed, 0.5) {
+            Decision::Follow { control, source, .. } => {
+                assert_eq!(source, Source::Optimised);
+                assert_eq!(control, u);
+            }
+            other => panic!("expected to follow, got {other:?}"),
+        }
+    }
+}

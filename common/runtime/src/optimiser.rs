@@ -1,0 +1,134 @@
+//! The optimiser: while a control executes, samples b states around its predicted end
+//! state and optimises b×c recovery controls towards the children of x_next (paper Alg. 3,
+//! via aura-optimise). A target without children gets an empty batch at once, so the
+//! synchroniser never waits for work that cannot be done.
+use crate::convert::{from_bus, to_bus};
+use crate::error::{other, Result};
+use crate::loss::SceneLoss;
+use crate::replanner::instant_of;
+use crate::scenario::ClockMode;
+use crate::service::{self, Ctx, Exit};
+use aura_bus::*;
+use aura_model::{Scene, System, SystemSpec, SystemVisitor};
+use aura_optimise::{AdamSettings, Child, OptimiserSettings, RecoveryOptimiser};
+
+/// Seeds of the optimiser's samples: one per cycle, independent of everything else.
+pub fn sample_seed(seed: u64, cycle: u64) -> u64 {
+    seed ^ 0x0A17_0000_0000_0000 ^ cycle.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+}
+
+/// The optimiser process's body.
+pub fn run(ctx: Ctx) -> Result<Exit> {
+    let scene = ctx.scenario.scene.clone();
+    scene.visit(Job { ctx })
+}
+
+struct Job {
+    ctx: Ctx,
+}
+
+/// The scene's loss: the car metric's angle weight, Euclidean otherwise.
+pub fn scene_loss<const NX: usize, const NU: usize, S: System<NX, NU>>(system: &S, scene: &Scene) -> SceneLoss {
+    let w = match &scene.system {
+        SystemSpec::KinematicCar(c) => Some(c.angle_weight),
+        _ => None,
+    };
+    SceneLoss::for_system(system, w)
+}
+
+impl SystemVisitor for Job {
+    type Output = Result<Exit>;
+    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) -> Result<Exit> {
+        let ctx = self.ctx;
+        let f = &ctx.scenario.file;
+        let settings = OptimiserSettings {
+            samples: f.optimise.samples,
+            sigma: ctx.scenario.noise_sigma(),
+            iterations: f.optimise.steps,
+            adam: AdamSettings { learning_rate: f.optimise.learning_rate, ..AdamSettings::default() },
+            control_duration: f.dt,
+        };
+        let optimiser = RecoveryOptimiser::new(system.clone(), scene_loss(system, scene), settings)
+            .map_err(|e| other(format!("optimiser settings: {e}")))?;
+        let targets = ctx.bus.slice_inbox::<TargetHeader, Edge>(&names::TARGET)?;
+        let out = ctx.bus.slice_outbox::<CandidateHeader, Candidate>(
+            &names::CANDIDATES,
+            f.optimise.samples * f.limits.max_children,
+        )?;
+        let waitset = service::waitset()?;
+        let _t = waitset.attach_notification(targets.listener());
+        let _c = waitset.attach_notification(ctx.control_listener());
+        ctx.heartbeat(0);
+        loop {
+            if let Some(exit) = service::sleep(&waitset, service::HEARTBEAT_PERIOD)? {
+                return Ok(exit);
+            }
+            if ctx.stop_requested() {
+                return Ok(Exit::Stopped);
+            }
+            targets.take_events();
+            while let Some(sample) = targets.receive()? {
+                let received = monotonic_ns();
+                let t = *sample.user_header();
+                let children: Vec<Child<NX, NU>> = sample
+                    .payload()
+                    .iter()
+                    .take(t.children as usize)
+                    .map(|e| Child { state: from_bus::<NX>(&e.state), control: from_bus::<NU>(&e.control) })
+                    .collect();
+                drop(sample);
+                if t.header.check(ctx.bus.run_id).is_err() || t.kind == TARGET_FINISH {
+                    continue;
+                }
+                let cycle = t.header.cycle;
+                let _span = tracing::info_span!("cycle", module = "optimiser", cycle).entered();
+                ctx.report_hop(cycle, HOP_TARGET, t.header.stamp_ns, received);
+                let start = monotonic_ns();
+                let mut header = CandidateHeader {
+                    header: ctx.bus.header(cycle),
+                    samples: 0,
+                    children: children.len() as u32,
+                    steps: 0,
+                    target_received_ns: received,
+                    work_start_ns: start,
+                };
+                let mut records = Vec::new();
+                if t.kind == TARGET_REROOT && !children.is_empty() {
+                    let deadline = match f.clock {
+                        ClockMode::Realtime if t.deadline_ns > 0 => Some(instant_of(t.deadline_ns)),
+                        _ => None,
+                    };
+                    let predicted = from_bus::<NX>(&t.predicted);
+                    match optimiser.optimise(&predicted, &children, sample_seed(f.seed, cycle), deadline) {
+                        Ok(c) => {
+                            header.samples = c.samples.len() as u32;
+                            header.steps = c.iterations as u64;
+                            for (row, u) in c.controls.iter().enumerate() {
+                                let (s, j) = (row / c.children, row % c.children);
+                                records.push(Candidate {
+                                    sample: s as u32,
+                                    child: j as u32,
+                                    start: to_bus(&c.samples[s]),
+                                    control: to_bus(u),
+                                    end_error: c.errors[row],
+                                });
+                            }
+                        }
+                        Err(e) => tracing::warn!("no candidates this cycle: {e}"),
+                    }
+                }
+                header.header = ctx.bus.header(cycle);
+                out.send(header, &records)?;
+                let end = monotonic_ns();
+                ctx.report_span(cycle, WHAT_WORK, start, end, f.optimise.steps as u64, UNIT_ITERATIONS, header.steps);
+                tracing::debug!(
+                    samples = header.samples,
+                    children = header.children,
+                    steps = header.steps,
+                    "candidates sent"
+                );
+            }
+            ctx.heartbeat(0);
+        }
+    }
+}

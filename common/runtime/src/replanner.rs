@@ -1,0 +1,207 @@
+//! The replanner: holds the anytime planner and its tree. Each cycle it re-roots at the
+//! target x_next (deleting every non-descendant), continues the same search for the
+//! cycle's budget and publishes the plan set; a restart target (offline phase, restart
+//! plan) plans afresh from the given state. A replanner that lost its tree (a restarted
+//! process) plans afresh from the target root with the offline budget.
+use crate::convert::{from_bus, to_bus};
+use crate::error::Result;
+use crate::plans::{self, Plan};
+use crate::scenario::{ClockMode, Scenario};
+use crate::service::{self, Ctx, Exit};
+use aura_bus::*;
+use aura_model::{Scene, State, System, SystemVisitor};
+use aura_optimise::Child;
+use aura_planning::{build, AnytimePlanner, Budget, NodeId, PlannerSettings, Problem, Tree};
+use std::time::{Duration, Instant};
+
+/// The node whose state is exactly `state`, searched breadth-first from the root to `depth`
+/// (the target is a child of the root, or deeper when the replanner fell behind).
+pub fn find_node<const NX: usize, const NU: usize>(
+    tree: &Tree<NX, NU>,
+    state: &State<NX>,
+    depth: usize,
+) -> Option<NodeId> {
+    let mut level = vec![tree.root()];
+    for _ in 0..=depth {
+        if let Some(&id) = level.iter().find(|&&id| tree.state(id) == state) {
+            return Some(id);
+        }
+        level = level.iter().flat_map(|&id| tree.children(id).map(|(c, _, _)| c)).collect();
+    }
+    None
+}
+
+/// The Instant of a CLOCK_MONOTONIC stamp (Instant is CLOCK_MONOTONIC on Linux).
+pub fn instant_of(stamp_ns: u64) -> Instant {
+    let now = monotonic_ns();
+    if stamp_ns >= now {
+        Instant::now() + Duration::from_nanos(stamp_ns - now)
+    } else {
+        Instant::now() - Duration::from_nanos(now - stamp_ns)
+    }
+}
+
+/// The planner's solutions with the children of each one's next state.
+pub fn plan_set<const NX: usize, const NU: usize, S: System<NX, NU>>(
+    planner: &dyn AnytimePlanner<NX, NU, S>,
+    k: usize,
+) -> Vec<Plan<NX, NU>> {
+    let tree = planner.tree();
+    planner
+        .solutions(k)
+        .into_iter()
+        .map(|s| {
+            let next_children = match s.nodes.get(1) {
+                Some(&n) => tree.children(n).map(|(_, st, u)| Child { state: *st, control: *u }).collect(),
+                None => Vec::new(),
+            };
+            Plan { states: s.states, controls: s.controls, cost: s.cost, next_children }
+        })
+        .collect()
+}
+
+/// The replanner process's body.
+pub fn run(ctx: Ctx) -> Result<Exit> {
+    let scene = ctx.scenario.scene.clone();
+    scene.visit(Job { ctx })
+}
+
+struct Job {
+    ctx: Ctx,
+}
+
+/// Budget of one planning call: iterations in lockstep, the target's deadline in realtime.
+fn budget(scenario: &Scenario, iterations: u64, deadline_ns: u64, seconds: f64) -> Budget {
+    match scenario.file.clock {
+        ClockMode::Lockstep => Budget::iterations(iterations.max(1)),
+        ClockMode::Realtime if deadline_ns > 0 => Budget::until(instant_of(deadline_ns)),
+        ClockMode::Realtime => Budget::seconds(seconds * scenario.file.time_scale),
+    }
+}
+
+impl SystemVisitor for Job {
+    type Output = Result<Exit>;
+    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) -> Result<Exit> {
+        let ctx = self.ctx;
+        let f = &ctx.scenario.file;
+        let settings = PlannerSettings { seed: f.seed, ..PlannerSettings::default() };
+        let mut planner = build(f.planner, Problem::from_scene(system, scene), settings);
+        let targets = ctx.bus.slice_inbox::<TargetHeader, Edge>(&names::TARGET)?;
+        let out = ctx.bus.slice_outbox::<PlanSetHeader, PlanEntry>(
+            &names::PLAN_SET,
+            plans::slice_len(f.replan.plans, f.limits.max_path, f.limits.max_children),
+        )?;
+        let tree_out = ctx.bus.slice_outbox::<TreeHeader, TreeSegment>(&names::TREE, f.limits.max_tree_edges)?;
+        let waitset = service::waitset()?;
+        let _t = waitset.attach_notification(targets.listener());
+        let _c = waitset.attach_notification(ctx.control_listener());
+        ctx.heartbeat(0);
+        // A fresh process has no tree: its first re-root target cannot be honoured.
+        let mut has_tree = false;
+        loop {
+            if let Some(exit) = service::sleep(&waitset, service::HEARTBEAT_PERIOD)? {
+                return Ok(exit);
+            }
+            if ctx.stop_requested() {
+                return Ok(Exit::Stopped);
+            }
+            targets.take_events();
+            while let Some(sample) = targets.receive()? {
+                let received = monotonic_ns();
+                let t = *sample.user_header();
+                drop(sample);
+                if let Err(why) = t.header.check(ctx.bus.run_id) {
+                    tracing::warn!("ignoring a target: {why}");
+                    continue;
+                }
+                let cycle = t.header.cycle;
+                let _span = tracing::info_span!("cycle", module = "replanner", cycle).entered();
+                ctx.report_hop(cycle, HOP_TARGET, t.header.stamp_ns, received);
+                if t.kind == TARGET_FINISH {
+                    let sent = send_tree(&ctx, &tree_out, system, planner.tree(), cycle)?;
+                    tracing::info!(edges = sent, "final tree sent");
+                    continue;
+                }
+                let root = from_bus::<NX>(&t.root);
+                let start = monotonic_ns();
+                let mut fresh = 0;
+                let found =
+                    if t.kind == TARGET_REROOT && has_tree { find_node(planner.tree(), &root, 3) } else { None };
+                let b = match found {
+                    Some(id) => {
+                        planner.reroot(id).map_err(|e| crate::error::other(format!("re-root: {e}")))?;
+                        budget(&ctx.scenario, t.planner_iterations, t.deadline_ns, f.dt * f.replan.fraction)
+                    }
+                    None if t.kind == TARGET_RESTART => {
+                        planner.restart(root);
+                        budget(&ctx.scenario, t.planner_iterations, t.deadline_ns, f.replan.restart_seconds)
+                    }
+                    None => {
+                        tracing::warn!("the target root is not in this tree: planning afresh from it");
+                        fresh = 1;
+                        planner.restart(root);
+                        budget(&ctx.scenario, f.offline.iterations, 0, f.offline.seconds)
+                    }
+                };
+                // Counted after a restart, which resets the planner's iteration count.
+                let before = planner.iterations();
+                let progress = planner.run(b);
+                has_tree = true;
+                let set = plan_set(planner.as_ref(), f.replan.plans);
+                let (n, entries) = plans::encode(&set, f.limits.max_path, f.limits.max_children);
+                let done = planner.iterations() - before;
+                let end = monotonic_ns();
+                out.send(
+                    PlanSetHeader {
+                        header: ctx.bus.header(cycle),
+                        plans: n,
+                        fresh,
+                        root: to_bus(&root),
+                        iterations: done,
+                        tree_nodes: planner.tree().len() as u64,
+                        target_received_ns: received,
+                        work_start_ns: start,
+                    },
+                    &entries,
+                )?;
+                let (budget_n, unit) = match b.iterations {
+                    Some(i) => (i, UNIT_ITERATIONS),
+                    None => (end.saturating_sub(start), UNIT_NANOSECONDS),
+                };
+                ctx.report_span(cycle, WHAT_WORK, start, end, budget_n, unit, done);
+                tracing::info!(
+                    ?progress,
+                    plans = n,
+                    iterations = done,
+                    nodes = planner.tree().len(),
+                    best = set.first().map(|p| p.cost),
+                    "plan set sent"
+                );
+            }
+            ctx.heartbeat(0);
+        }
+    }
+}
+
+fn send_tree<const NX: usize, const NU: usize, S: System<NX, NU>>(
+    ctx: &Ctx,
+    out: &SliceOutbox<TreeHeader, TreeSegment>,
+    system: &S,
+    tree: &Tree<NX, NU>,
+    cycle: u64,
+) -> Result<usize> {
+    let segments: Vec<TreeSegment> = tree
+        .ids()
+        .filter_map(|id| {
+            let n = tree.node(id);
+            n.parent.map(|p| TreeSegment { from: system.position(tree.state(p)), to: system.position(&n.state) })
+        })
+        .collect();
+    let header = TreeHeader {
+        header: ctx.bus.header(cycle),
+        nodes: tree.len() as u64,
+        truncated: (segments.len() > out.max_len()) as u32,
+        _pad: 0,
+    };
+    Ok(out.send(header, &segments)?)
+}

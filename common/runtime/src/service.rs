@@ -1,0 +1,193 @@
+//! What every module process shares: its arguments, joining the group, heartbeats, the
+//! supervisor's stop order, work and hop reports, and sleeping in a `WaitSet`.
+use crate::error::{other, Result};
+use crate::scenario::Scenario;
+use aura_bus::iceoryx2::port::listener::Listener;
+use aura_bus::iceoryx2::prelude::*;
+use aura_bus::iceoryx2::waitset::WaitSetRunResult;
+use aura_bus::{names, Bus, Group, Heartbeat, Inbox, Module, Outbox, Report, RunControl, CONTROL_STOP};
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// How often an idle module says it is alive.
+pub const HEARTBEAT_PERIOD: Duration = Duration::from_millis(250);
+
+/// The command line every module process is started with (by the supervisor).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ServiceArgs {
+    /// The run directory: holds the resolved scenario `scenario.toml`.
+    pub run_dir: PathBuf,
+    pub run_id: u64,
+    pub prefix: String,
+    pub root: PathBuf,
+}
+
+impl ServiceArgs {
+    /// As arguments for a child process.
+    pub fn to_argv(&self) -> Vec<String> {
+        vec![
+            "--run-dir".into(),
+            self.run_dir.display().to_string(),
+            "--run-id".into(),
+            self.run_id.to_string(),
+            "--prefix".into(),
+            self.prefix.clone(),
+            "--root".into(),
+            self.root.display().to_string(),
+        ]
+    }
+
+    /// Parses what [`ServiceArgs::to_argv`] wrote.
+    pub fn parse(argv: impl IntoIterator<Item = String>) -> Result<ServiceArgs> {
+        let mut it = argv.into_iter();
+        let (mut run_dir, mut run_id, mut prefix, mut root) = (None, None, None, None);
+        while let Some(flag) = it.next() {
+            let value = it.next().ok_or_else(|| other(format!("{flag} needs a value")))?;
+            match flag.as_str() {
+                "--run-dir" => run_dir = Some(PathBuf::from(value)),
+                "--run-id" => {
+                    run_id = Some(value.parse().map_err(|_| other(format!("--run-id: not a number: {value}")))?)
+                }
+                "--prefix" => prefix = Some(value),
+                "--root" => root = Some(PathBuf::from(value)),
+                _ => return Err(other(format!("unknown argument {flag}"))),
+            }
+        }
+        let need = |what: &str| other(format!("missing --{what} (this program is started by aura-supervisor)"));
+        Ok(ServiceArgs {
+            run_dir: run_dir.ok_or_else(|| need("run-dir"))?,
+            run_id: run_id.ok_or_else(|| need("run-id"))?,
+            prefix: prefix.ok_or_else(|| need("prefix"))?,
+            root: root.ok_or_else(|| need("root"))?,
+        })
+    }
+
+    pub fn group(&self, scenario: &Scenario) -> Group {
+        Group {
+            prefix: self.prefix.clone(),
+            root: self.root.clone(),
+            base_config: scenario.file.iceoryx2_config.clone(),
+        }
+    }
+}
+
+/// A module's membership of the running group.
+#[derive(Debug)]
+pub struct Ctx {
+    pub bus: Bus,
+    pub scenario: Scenario,
+    pub args: ServiceArgs,
+    heartbeat: Outbox<Heartbeat>,
+    control: Inbox<RunControl>,
+    report: Outbox<Report>,
+}
+
+/// Why a module's loop ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Exit {
+    /// The supervisor said stop.
+    Stopped,
+    /// SIGINT or SIGTERM.
+    Signalled,
+}
+
+impl Ctx {
+    /// Loads the resolved scenario and joins the group as `module`.
+    pub fn open(module: Module, args: ServiceArgs) -> Result<Ctx> {
+        let scenario = Scenario::load(args.run_dir.join("scenario.toml"))?;
+        let bus = Bus::join(&args.group(&scenario), module, args.run_id)?;
+        let heartbeat = bus.outbox(&names::HEARTBEAT)?;
+        let control = bus.inbox(&names::RUN_CONTROL)?;
+        let report = bus.outbox(&names::REPORT)?;
+        Ok(Ctx { bus, scenario, args, heartbeat, control, report })
+    }
+
+    /// Call once every port is created: the supervisor then reports this module up.
+    pub fn heartbeat(&self, cycle: u64) {
+        let beat = Heartbeat { header: self.bus.header(cycle), pid: std::process::id(), _pad: 0 };
+        if let Err(e) = self.heartbeat.send(beat) {
+            tracing::warn!("cannot send a heartbeat: {e}");
+        }
+    }
+
+    pub fn control_listener(&self) -> &Listener<ipc::Service> {
+        self.control.listener()
+    }
+
+    /// Whether the supervisor has ordered a stop (consumes its messages).
+    pub fn stop_requested(&self) -> bool {
+        self.control.take_events();
+        let mut stop = false;
+        while let Ok(Some(c)) = self.control.receive() {
+            if c.header.check(self.bus.run_id).is_ok() && c.kind == CONTROL_STOP {
+                stop = true;
+            }
+        }
+        stop
+    }
+
+    /// Publishes a report (work done or a hop's latency).
+    pub fn report(&self, r: Report) {
+        if let Err(e) = self.report.send(r) {
+            tracing::warn!("cannot send a report: {e}");
+        }
+    }
+
+    /// A report of `what` in `cycle` from `start_ns` to `end_ns`.
+    pub fn report_span(&self, cycle: u64, what: u32, start_ns: u64, end_ns: u64, budget: u64, unit: u32, done: u64) {
+        self.report(Report {
+            header: self.bus.header(cycle),
+            unit,
+            what,
+            start_ns,
+            end_ns,
+            budget,
+            done,
+            flags: 0,
+            _pad: 0,
+        });
+    }
+
+    /// A hop report: the input `what` of `cycle`, published at `sent_ns`, taken at `received_ns`.
+    pub fn report_hop(&self, cycle: u64, what: u32, sent_ns: u64, received_ns: u64) {
+        self.report_span(cycle, what, sent_ns, received_ns, 0, aura_bus::UNIT_NANOSECONDS, 0);
+    }
+}
+
+/// Sleeps in `waitset` for at most `timeout` (the next heartbeat at the latest); returns
+/// `Some(Exit::Signalled)` on SIGINT/SIGTERM.
+pub fn sleep(waitset: &WaitSet<ipc::Service>, timeout: Duration) -> Result<Option<Exit>> {
+    let r = waitset
+        .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, timeout.min(HEARTBEAT_PERIOD))
+        .map_err(|e| other(format!("waitset: {e:?}")))?;
+    Ok(match r {
+        WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt => Some(Exit::Signalled),
+        _ => None,
+    })
+}
+
+/// A waitset with the heartbeat interval attached: the caller attaches its listeners.
+pub fn waitset() -> Result<WaitSet<ipc::Service>> {
+    WaitSetBuilder::new().create::<ipc::Service>().map_err(|e| other(format!("cannot create a waitset: {e:?}")))
+}
+
+/// Runs a module's `main`: tracing, arguments, then `body`; the process exit code.
+pub fn main_of(module: Module, body: fn(Ctx) -> Result<Exit>) -> std::process::ExitCode {
+    crate::telemetry::init();
+    let run = || -> Result<Exit> {
+        let args = ServiceArgs::parse(std::env::args().skip(1))?;
+        let ctx = Ctx::open(module, args)?;
+        body(ctx)
+    };
+    match run() {
+        Ok(exit) => {
+            tracing::info!(module = module.name(), ?exit, "exiting");
+            std::process::ExitCode::SUCCESS
+        }
+        Err(e) => {
+            tracing::error!(module = module.name(), "{e}");
+            eprintln!("aura-{}: error: {e}", module.name());
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,144 @@
+//! The supervisor's children: how each is started (its own process group, stdin closed,
+//! output to its log file), restarted with a limit and a back-off, and stopped
+//! stop → SIGTERM → SIGKILL, always reaped.
+use aura_bus::Module;
+use nix::sys::signal::{kill, Signal};
+use nix::unistd::Pid;
+use std::fs::OpenOptions;
+use std::io::Write;
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+/// One supervised process.
+#[derive(Debug)]
+pub struct Supervised {
+    pub module: Module,
+    pub program: PathBuf,
+    pub args: Vec<String>,
+    pub process: Option<Child>,
+    pub pid: u32,
+    pub restarts: u32,
+    pub max_restarts: u32,
+    pub restart_at: Option<Instant>,
+    /// Its first heartbeat arrived: every port is connected.
+    pub up: bool,
+    pub last_seen: Instant,
+}
+
+impl Supervised {
+    pub fn new(module: Module, program: PathBuf, args: Vec<String>, max_restarts: u32) -> Self {
+        Supervised {
+            module,
+            program,
+            args,
+            process: None,
+            pid: 0,
+            restarts: 0,
+            max_restarts,
+            restart_at: None,
+            up: false,
+            last_seen: Instant::now(),
+        }
+    }
+
+    /// Starts the process; every start is appended to `processes.csv` in `run_dir`.
+    pub fn spawn(&mut self, run_dir: &Path) -> std::io::Result<()> {
+        let logs = run_dir.join("logs");
+        std::fs::create_dir_all(&logs)?;
+        let log =
+            OpenOptions::new().create(true).append(true).open(logs.join(format!("{}.log", self.module.name())))?;
+        let mut cmd = Command::new(&self.program);
+        cmd.args(&self.args)
+            .stdin(Stdio::null())
+            .stdout(log.try_clone()?)
+            .stderr(log)
+            // Its own process group: a terminal's Ctrl-C reaches the supervisor only, which
+            // then stops the children in order.
+            .process_group(0);
+        if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+            // Five processes share the cores: one worker thread each unless told otherwise.
+            cmd.env("RAYON_NUM_THREADS", "1");
+        }
+        let child = cmd.spawn()?;
+        self.pid = child.id();
+        self.process = Some(child);
+        self.up = false;
+        self.last_seen = Instant::now();
+        self.restart_at = None;
+        let mut record = OpenOptions::new().create(true).append(true).open(run_dir.join("processes.csv"))?;
+        writeln!(record, "{},{},{},{}", self.module.name(), self.pid, self.program.display(), self.args.join(" "))?;
+        tracing::info!(module = self.module.name(), pid = self.pid, program = %self.program.display(), "started");
+        Ok(())
+    }
+
+    /// The exit status if the process has ended (reaped).
+    pub fn reap(&mut self) -> Option<ExitStatus> {
+        let status = self.process.as_mut()?.try_wait().ok()??;
+        self.process = None;
+        self.up = false;
+        Some(status)
+    }
+
+    pub fn running(&self) -> bool {
+        self.process.is_some()
+    }
+
+    pub fn signal(&self, signal: Signal) {
+        if self.process.is_some() {
+            let _ = kill(Pid::from_raw(self.pid as i32), signal);
+        }
+    }
+
+    /// Schedules a restart if the policy allows one; returns whether it does.
+    pub fn schedule_restart(&mut self, backoff: Duration) -> bool {
+        if self.restarts >= self.max_restarts {
+            return false;
+        }
+        let delay = backoff * 2u32.saturating_pow(self.restarts);
+        self.restarts += 1;
+        self.restart_at = Some(Instant::now() + delay);
+        true
+    }
+}
+
+/// Waits until every child has ended or `timeout` passed; returns whether all ended.
+pub fn wait_all(children: &mut [Supervised], timeout: Duration) -> bool {
+    let until = Instant::now() + timeout;
+    loop {
+        for c in children.iter_mut() {
+            c.reap();
+        }
+        if children.iter().all(|c| !c.running()) {
+            return true;
+        }
+        if Instant::now() >= until {
+            return false;
+        }
+        // Shutdown only: a short, bounded wait between reaps.
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// SIGTERM, then SIGKILL after `grace`, then a blocking reap of every child.
+pub fn terminate_all(children: &mut [Supervised], grace: Duration) {
+    if !wait_all(children, Duration::ZERO) {
+        for c in children.iter() {
+            c.signal(Signal::SIGTERM);
+        }
+        if !wait_all(children, grace) {
+            for c in children.iter() {
+                if c.running() {
+                    tracing::warn!(module = c.module.name(), pid = c.pid, "did not stop: SIGKILL");
+                }
+                c.signal(Signal::SIGKILL);
+            }
+        }
+    }
+    for c in children.iter_mut() {
+        if let Some(mut p) = c.process.take() {
+            let _ = p.wait();
+        }
+    }
+}

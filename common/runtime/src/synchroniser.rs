@@ -1,0 +1,552 @@
+//! The synchroniser: the cycle barrier and the decision. It runs the offline phase, then
+//! every cycle publishes the command and the target, waits for the observation, the plan
+//! set and the candidates (lockstep: until every live module reported; realtime: until
+//! the observation, whoever is late gets a fallback), decides, and records the cycle.
+use crate::convert::{from_bus, to_bus};
+use crate::decide::{decide, Decision, Source};
+use crate::error::Result;
+use crate::optimiser::scene_loss;
+use crate::plans::{self, Plan};
+use crate::scenario::{ClockMode, Scenario};
+use crate::service::{self, Ctx, Exit};
+use aura_bus::*;
+use aura_model::{Control, Scene, State, System, SystemVisitor};
+use aura_optimise::{Candidates, Child};
+use aura_planning::Problem;
+use std::collections::BTreeMap;
+use std::time::Duration;
+
+/// The synchroniser process's body.
+pub fn run(ctx: Ctx) -> Result<Exit> {
+    let scene = ctx.scenario.scene.clone();
+    scene.visit(Job { ctx })
+}
+
+struct Job {
+    ctx: Ctx,
+}
+
+/// What the current cycle is doing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    /// Cycle 0: plan for T_init.
+    Offline,
+    /// Execute a control while replanning and optimising.
+    Apply,
+    /// Hold the plant while a restart plan is made (blocking).
+    Hold,
+}
+
+/// The cycle in flight and what it waits for.
+#[derive(Debug, Clone)]
+struct Cycle<const NX: usize, const NU: usize> {
+    k: u64,
+    kind: Kind,
+    start_ns: u64,
+    /// Realtime: when the observation is due.
+    due_ns: u64,
+    control: Control<NU>,
+    /// The state the control should reach (the hold state for a hold).
+    expected: State<NX>,
+    /// Index of π* in the plan set the control came from, and why this control.
+    plan: u32,
+    source: u32,
+    fallbacks: u32,
+    children: Vec<Child<NX, NU>>,
+    expect_replanner: bool,
+    expect_optimiser: bool,
+    obs: Option<Observation>,
+    plans: Option<(PlanSetHeader, Vec<Plan<NX, NU>>)>,
+    candidates: Option<(CandidateHeader, Candidates<NX, NU>)>,
+    last_input_ns: u64,
+}
+
+/// Running totals for the summary.
+#[derive(Debug, Default)]
+struct Totals {
+    offline_ns: u64,
+    execution_ns: u64,
+    blocking_ns: u64,
+    cost: f64,
+    tracking_sum: f64,
+    tracking_n: u64,
+    late_optimiser: u64,
+    late_replanner: u64,
+    restart_plans: u64,
+}
+
+fn candidates_of<const NX: usize, const NU: usize>(h: &CandidateHeader, records: &[Candidate]) -> Candidates<NX, NU> {
+    let (b, c) = (h.samples as usize, h.children as usize);
+    let mut samples = vec![State::<NX>::zeros(); b];
+    let mut controls = vec![Control::<NU>::zeros(); b * c];
+    let mut errors = vec![f64::INFINITY; b * c];
+    for r in records {
+        let (s, j) = (r.sample as usize, r.child as usize);
+        if s < b && j < c {
+            samples[s] = from_bus::<NX>(&r.start);
+            controls[s * c + j] = from_bus::<NU>(&r.control);
+            errors[s * c + j] = r.end_error;
+        }
+    }
+    Candidates { children: c, samples, controls, errors, iterations: h.steps as usize }
+}
+
+struct Sync<'a, const NX: usize, const NU: usize, S: System<NX, NU>> {
+    ctx: &'a Ctx,
+    scenario: &'a Scenario,
+    problem: Problem<NX, NU, S>,
+    command: Outbox<Command>,
+    target: SliceOutbox<TargetHeader, Edge>,
+    record: Outbox<CycleRecord>,
+    summary: Outbox<RunSummary>,
+    up: BTreeMap<u32, bool>,
+    /// π*, the plan being followed (root = the state the current control leads to... once
+    /// advanced), for a late replanner.
+    pi_star: Option<Plan<NX, NU>>,
+    observed: State<NX>,
+    totals: Totals,
+    run_start_ns: u64,
+    offline_attempts: u32,
+    finished: bool,
+}
+
+impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sync<'_, NX, NU, S> {
+    fn realtime(&self) -> bool {
+        self.scenario.file.clock == ClockMode::Realtime
+    }
+
+    fn wall_ns(&self, plant_s: f64) -> u64 {
+        (plant_s * self.scenario.file.time_scale * 1e9) as u64
+    }
+
+    fn is_up(&self, m: Module) -> bool {
+        self.up.get(&(m as u32)).copied().unwrap_or(false)
+    }
+
+    /// Publishes command and target of a new cycle.
+    fn begin(&mut self, mut c: Cycle<NX, NU>) -> Result<Cycle<NX, NU>> {
+        let f = &self.scenario.file;
+        let now = monotonic_ns();
+        c.start_ns = now;
+        let (kind, root, iterations, budget_s) = match c.kind {
+            Kind::Offline => (TARGET_RESTART, c.expected, f.offline.iterations, f.offline.seconds),
+            Kind::Hold => (TARGET_RESTART, self.observed, f.replan.restart_iterations, f.replan.restart_seconds),
+            Kind::Apply => (TARGET_REROOT, c.expected, f.replan.iterations, f.dt * f.replan.fraction),
+        };
+        let realtime = self.realtime();
+        let interval_s = match c.kind {
+            Kind::Apply => f.dt,
+            _ => budget_s,
+        };
+        c.due_ns = if realtime { now + self.wall_ns(interval_s) } else { 0 };
+        if c.kind != Kind::Offline {
+            let mode = if c.kind == Kind::Hold { MODE_HOLD } else { MODE_APPLY };
+            // The executor holds the plant if the next command is not here a whole
+            // interval after this one is due.
+            let next_deadline_ns = if realtime { c.due_ns + self.wall_ns(f.dt).max(100_000_000) } else { 0 };
+            self.command.send(Command {
+                header: self.ctx.bus.header(c.k),
+                mode,
+                _pad: 0,
+                control: to_bus(&c.control),
+                expected: to_bus(&c.expected),
+                duration_s: if c.kind == Kind::Hold { 0.0 } else { f.dt },
+                next_deadline_ns,
+            })?;
+        }
+        let predicted = self.problem.system.propagate(&self.observed, &c.control, f.dt);
+        let edges: Vec<Edge> =
+            c.children.iter().map(|ch| Edge { state: to_bus(&ch.state), control: to_bus(&ch.control) }).collect();
+        let sent = self.target.send(
+            TargetHeader {
+                header: self.ctx.bus.header(c.k),
+                kind,
+                children: edges.len().min(self.target.max_len()) as u32,
+                root: to_bus(&root),
+                predicted: to_bus(&predicted),
+                planner_iterations: if realtime { 0 } else { iterations },
+                optimiser_steps: if realtime { 0 } else { f.optimise.steps as u64 },
+                deadline_ns: if realtime { now + self.wall_ns(budget_s) } else { 0 },
+            },
+            &edges,
+        )?;
+        c.children.truncate(sent);
+        // A restart plan is waited for even while the replanner is down: there is nothing
+        // else to follow.
+        c.expect_replanner = self.is_up(Module::Replanner) || c.kind != Kind::Apply;
+        c.expect_optimiser = self.is_up(Module::Optimiser) && c.kind == Kind::Apply && !c.children.is_empty();
+        tracing::info!(cycle = c.k, kind = ?c.kind, "cycle started");
+        Ok(c)
+    }
+
+    /// Whether the cycle can be decided now.
+    fn ready(&self, c: &Cycle<NX, NU>) -> bool {
+        let plans_in = c.plans.is_some() || !c.expect_replanner;
+        let cands_in = c.candidates.is_some() || !c.expect_optimiser;
+        match c.kind {
+            Kind::Offline => c.plans.is_some(),
+            _ if self.realtime() => c.obs.is_some() && (plans_in && cands_in || monotonic_ns() >= c.due_ns),
+            _ => c.obs.is_some() && plans_in && cands_in,
+        }
+    }
+
+    fn finish(&mut self, c: &Cycle<NX, NU>, outcome: u32, detail: &str) -> Result<()> {
+        let t = &self.totals;
+        let mut s = RunSummary {
+            header: self.ctx.bus.header(c.k),
+            outcome,
+            _pad: 0,
+            cycles: c.k,
+            offline_s: t.offline_ns as f64 * 1e-9,
+            execution_s: t.execution_ns as f64 * 1e-9,
+            blocking_replan_s: t.blocking_ns as f64 * 1e-9,
+            cost: t.cost,
+            mean_tracking_error: if t.tracking_n > 0 { t.tracking_sum / t.tracking_n as f64 } else { 0.0 },
+            late_optimiser: t.late_optimiser,
+            late_replanner: t.late_replanner,
+            restart_plans: t.restart_plans,
+            safe_holds: 0,
+            detail: [0; 96],
+        };
+        s.set_detail(detail);
+        self.target
+            .send(TargetHeader { header: self.ctx.bus.header(c.k), kind: TARGET_FINISH, ..Default::default() }, &[])?;
+        self.summary.send(s)?;
+        self.finished = true;
+        tracing::info!(outcome, cycles = c.k, cost = t.cost, detail, "run finished");
+        Ok(())
+    }
+
+    /// Ends cycle `c`: records it, decides the next one (or finishes).
+    fn conclude(&mut self, mut c: Cycle<NX, NU>) -> Result<Option<Cycle<NX, NU>>> {
+        let f = self.scenario.file.clone();
+        let loss = scene_loss(&self.problem.system, &self.scenario.scene);
+        let _span = tracing::info_span!("cycle", module = "synchroniser", cycle = c.k).entered();
+        if c.kind == Kind::Offline {
+            let (_, plans) = c.plans.take().expect("ready");
+            self.totals.offline_ns += monotonic_ns() - c.start_ns;
+            if self.problem.in_goal(&self.observed) {
+                self.finish(&c, OUTCOME_GOAL, "the start is in the goal region")?;
+                return Ok(None);
+            }
+            let Some(best) = plans.into_iter().next().filter(|p| p.states.len() >= 2) else {
+                self.offline_attempts += 1;
+                if self.offline_attempts > f.offline.retries {
+                    self.finish(&c, OUTCOME_NO_PLAN, "no solution within the offline budget")?;
+                    return Ok(None);
+                }
+                tracing::warn!(attempt = self.offline_attempts, "no solution yet: planning on");
+                let again = Cycle { kind: Kind::Offline, plans: None, ..c };
+                return Ok(Some(self.begin(again)?));
+            };
+            let next = self.follow(&c, best, 0, Source::Planner, 0);
+            return Ok(Some(self.begin(next)?));
+        }
+
+        let obs = c.obs.expect("ready");
+        let decided_from = c.last_input_ns;
+        if obs.status != OBS_OK {
+            let why = match obs.state.check(NX) {
+                Err(why) => format!("the bridge sent an unusable state: {why}"),
+                Ok(()) => "the bridge sent an unusable state".to_string(),
+            };
+            self.finish(&c, OUTCOME_BRIDGE_FAULT, &why)?;
+            return Ok(None);
+        }
+        let x_prev = self.observed;
+        let x = from_bus::<NX>(&obs.state);
+        self.observed = x;
+        let elapsed = monotonic_ns() - c.start_ns;
+        match c.kind {
+            Kind::Hold => self.totals.blocking_ns += elapsed,
+            _ => {
+                self.totals.execution_ns += elapsed;
+                self.totals.tracking_sum += self.problem.system.distance(&x, &c.expected);
+                self.totals.tracking_n += 1;
+            }
+        }
+        self.totals.cost += self.problem.system.distance(&x_prev, &x);
+
+        // What to decide from: the fresh plan set, or π* one step on (a late replanner).
+        let fresh = c.plans.take().map(|(_, p)| p);
+        let plans: Vec<Plan<NX, NU>> = match fresh {
+            Some(p) => p,
+            None => {
+                if c.kind == Kind::Apply {
+                    c.fallbacks |= FALLBACK_LATE_REPLANNER;
+                    self.totals.late_replanner += 1;
+                }
+                let pi = self.pi_star.take();
+                pi.and_then(|p| {
+                    let first = self.problem.system.distance(&p.states[0], &p.states[1]);
+                    p.advanced(first)
+                })
+                .into_iter()
+                .collect()
+            }
+        };
+        let candidates = c.candidates.take().map(|(_, cands)| cands);
+        if c.expect_optimiser && candidates.is_none() {
+            c.fallbacks |= FALLBACK_LATE_OPTIMISER;
+            self.totals.late_optimiser += 1;
+        }
+
+        // The record of the cycle that just ended.
+        self.record.send(CycleRecord {
+            header: self.ctx.bus.header(c.k),
+            observed: to_bus(&x),
+            nominal: to_bus(&c.expected),
+            control: to_bus(&c.control),
+            plan: c.plan,
+            source: c.source,
+            fallbacks: c.fallbacks,
+            _pad: 0,
+            last_input_ns: decided_from,
+            decided_ns: 0,
+        })?;
+
+        if self.problem.in_goal(&x) {
+            self.finish(&c, OUTCOME_GOAL, "")?;
+            return Ok(None);
+        }
+        if c.k >= f.max_cycles {
+            self.finish(&c, OUTCOME_CYCLE_LIMIT, "cycle limit")?;
+            return Ok(None);
+        }
+        if (monotonic_ns() - self.run_start_ns) as f64 * 1e-9 > f.max_wall_s {
+            self.finish(&c, OUTCOME_TIME_LIMIT, "wall-clock limit")?;
+            return Ok(None);
+        }
+        let decision =
+            decide(&self.problem, &loss, &plans, &c.children, candidates.as_ref(), &x, f.replan.restart_threshold);
+        let next = match decision {
+            Decision::Follow { plan, control, source, .. } => {
+                let mut chosen = plans[plan].clone();
+                chosen.controls[0] = control;
+                self.follow(&c, chosen, plan as u32, source, 0)
+            }
+            Decision::Restart { reason } => {
+                tracing::warn!(cycle = c.k, "restart plan: {reason}");
+                self.totals.restart_plans += 1;
+                self.pi_star = None;
+                Cycle {
+                    k: c.k + 1,
+                    kind: Kind::Hold,
+                    control: Control::<NU>::zeros(),
+                    expected: x,
+                    plan: 0,
+                    source: SOURCE_HOLD,
+                    fallbacks: FALLBACK_RESTART_PLAN,
+                    children: Vec::new(),
+                    ..Self::blank(c.k + 1)
+                }
+            }
+        };
+        let next = self.begin(next)?;
+        self.ctx.report_span(c.k, WHAT_DECISION, decided_from, monotonic_ns(), 0, UNIT_NANOSECONDS, 0);
+        Ok(Some(next))
+    }
+
+    fn blank(k: u64) -> Cycle<NX, NU> {
+        Cycle {
+            k,
+            kind: Kind::Apply,
+            start_ns: 0,
+            due_ns: 0,
+            control: Control::<NU>::zeros(),
+            expected: State::<NX>::zeros(),
+            plan: 0,
+            source: SOURCE_PLANNER,
+            fallbacks: 0,
+            children: Vec::new(),
+            expect_replanner: false,
+            expect_optimiser: false,
+            obs: None,
+            plans: None,
+            candidates: None,
+            last_input_ns: 0,
+        }
+    }
+
+    /// The next cycle follows `plan` (its first control, maybe the optimised one).
+    fn follow(
+        &mut self,
+        c: &Cycle<NX, NU>,
+        plan: Plan<NX, NU>,
+        index: u32,
+        source: Source,
+        fallbacks: u32,
+    ) -> Cycle<NX, NU> {
+        let next = Cycle {
+            k: c.k + 1,
+            kind: Kind::Apply,
+            control: plan.controls[0],
+            expected: plan.states[1],
+            plan: index,
+            source: match source {
+                Source::Optimised => SOURCE_OPTIMISED,
+                Source::Planner => SOURCE_PLANNER,
+            },
+            fallbacks,
+            children: plan.next_children.clone(),
+            ..Self::blank(c.k + 1)
+        };
+        self.pi_star = Some(plan);
+        next
+    }
+}
+
+impl SystemVisitor for Job {
+    type Output = Result<Exit>;
+    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) -> Result<Exit> {
+        let ctx = &self.ctx;
+        let scenario = &ctx.scenario;
+        let f = &scenario.file;
+        let observations = ctx.bus.inbox::<Observation>(&names::OBSERVATION)?;
+        let plan_sets = ctx.bus.slice_inbox::<PlanSetHeader, PlanEntry>(&names::PLAN_SET)?;
+        let cand_in = ctx.bus.slice_inbox::<CandidateHeader, Candidate>(&names::CANDIDATES)?;
+        let health = ctx.bus.inbox::<Health>(&names::HEALTH)?;
+        let mut sync = Sync {
+            ctx,
+            scenario,
+            problem: Problem::from_scene(system, scene),
+            command: ctx.bus.outbox(&names::COMMAND)?,
+            target: ctx.bus.slice_outbox(&names::TARGET, f.limits.max_children)?,
+            record: ctx.bus.outbox(&names::CYCLE_RECORD)?,
+            summary: ctx.bus.outbox(&names::SUMMARY)?,
+            up: BTreeMap::new(),
+            pi_star: None,
+            observed: scene.start_state::<NX>(),
+            totals: Totals::default(),
+            run_start_ns: monotonic_ns(),
+            offline_attempts: 0,
+            finished: false,
+        };
+        let waitset = service::waitset()?;
+        let _g = [
+            waitset.attach_notification(observations.listener()),
+            waitset.attach_notification(plan_sets.listener()),
+            waitset.attach_notification(cand_in.listener()),
+            waitset.attach_notification(health.listener()),
+            waitset.attach_notification(ctx.control_listener()),
+        ];
+        ctx.heartbeat(0);
+        let needed = [Module::Bridge, Module::Executor, Module::Replanner, Module::Optimiser];
+        let mut cycle: Option<Cycle<NX, NU>> = None;
+        let run_id = ctx.bus.run_id;
+        loop {
+            // Realtime: wake at the cycle's due time, then at the end of the bridge's grace.
+            let now = monotonic_ns();
+            let timeout = match &cycle {
+                Some(c) if c.due_ns > now => Duration::from_nanos(c.due_ns - now),
+                Some(c) if c.due_ns > 0 && c.obs.is_none() => Duration::from_nanos(
+                    (c.due_ns + sync.wall_ns(f.dt).max(500_000_000)).saturating_sub(now).max(1_000_000),
+                ),
+                _ => service::HEARTBEAT_PERIOD,
+            };
+            if let Some(exit) = service::sleep(&waitset, timeout)? {
+                return Ok(exit);
+            }
+            if ctx.stop_requested() {
+                return Ok(Exit::Stopped);
+            }
+            health.take_events();
+            while let Some(h) = health.receive()? {
+                if h.header.check(run_id).is_err() {
+                    continue;
+                }
+                let up = h.state == HEALTH_UP;
+                let was = sync.up.insert(h.module, up).unwrap_or(false);
+                if was != up {
+                    tracing::info!(module = ?Module::from_u32(h.module), up, "health");
+                }
+                if let Some(c) = cycle.as_mut() {
+                    if !up && h.module == Module::Optimiser as u32 {
+                        c.expect_optimiser = false;
+                    }
+                    if !up && h.module == Module::Replanner as u32 && c.kind == Kind::Apply {
+                        c.expect_replanner = false;
+                    }
+                    // A restart plan asked of a replanner that died: ask its successor.
+                    if up && !was && h.module == Module::Replanner as u32 && c.kind != Kind::Apply && c.plans.is_none()
+                    {
+                        let again = Cycle { plans: None, ..c.clone() };
+                        *c = sync.begin(again)?;
+                    }
+                }
+            }
+            observations.take_events();
+            while let Some(o) = observations.receive()? {
+                let now = monotonic_ns();
+                if o.header.check(run_id).is_err() {
+                    continue;
+                }
+                ctx.report_hop(o.header.cycle, HOP_OBSERVATION, o.header.stamp_ns, now);
+                if let Some(c) = cycle.as_mut().filter(|c| c.k == o.header.cycle) {
+                    c.obs = Some(o);
+                    c.last_input_ns = c.last_input_ns.max(now);
+                }
+            }
+            plan_sets.take_events();
+            while let Some(sample) = plan_sets.receive()? {
+                let now = monotonic_ns();
+                let h = *sample.user_header();
+                if h.header.check(run_id).is_err() {
+                    continue;
+                }
+                ctx.report_hop(h.header.cycle, HOP_PLAN_SET, h.header.stamp_ns, now);
+                if let Some(c) = cycle.as_mut().filter(|c| c.k == h.header.cycle) {
+                    c.plans = Some((h, plans::decode::<NX, NU>(h.plans, sample.payload())));
+                    c.last_input_ns = c.last_input_ns.max(now);
+                }
+            }
+            cand_in.take_events();
+            while let Some(sample) = cand_in.receive()? {
+                let now = monotonic_ns();
+                let h = *sample.user_header();
+                if h.header.check(run_id).is_err() {
+                    continue;
+                }
+                ctx.report_hop(h.header.cycle, HOP_CANDIDATES, h.header.stamp_ns, now);
+                if let Some(c) = cycle.as_mut().filter(|c| c.k == h.header.cycle) {
+                    // An empty batch is an answer too: nothing to choose from.
+                    if h.samples == 0 {
+                        c.expect_optimiser = false;
+                    } else {
+                        c.candidates = Some((h, candidates_of::<NX, NU>(&h, sample.payload())));
+                    }
+                    c.last_input_ns = c.last_input_ns.max(now);
+                }
+            }
+            if !sync.finished {
+                match cycle.take() {
+                    None => {
+                        if needed.iter().all(|m| sync.is_up(*m)) {
+                            tracing::info!("every module is up: offline phase");
+                            sync.run_start_ns = monotonic_ns();
+                            let offline = Cycle {
+                                kind: Kind::Offline,
+                                expected: scene.start_state::<NX>(),
+                                ..Sync::<NX, NU, S>::blank(0)
+                            };
+                            cycle = Some(sync.begin(offline)?);
+                        }
+                    }
+                    Some(c) if sync.ready(&c) => cycle = sync.conclude(c)?,
+                    Some(c) => {
+                        // Realtime: the plant must answer within its interval and a grace.
+                        if sync.realtime() && c.kind != Kind::Offline && c.obs.is_none() && c.due_ns > 0 {
+                            let grace = sync.wall_ns(f.dt).max(500_000_000);
+                            if monotonic_ns() > c.due_ns + grace {
+                                sync.finish(&c, OUTCOME_BRIDGE_FAULT, "no observation from the bridge")?;
+                                continue;
+                            }
+                        }
+                        cycle = Some(c);
+                    }
+                }
+            }
+            ctx.heartbeat(cycle.as_ref().map(|c| c.k).unwrap_or(0));
+        }
+    }
+}
