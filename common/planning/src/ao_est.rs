@@ -77,7 +77,7 @@ pub struct AoEst<const NX: usize, const NU: usize, S: System<NX, NU>> {
 impl<const NX: usize, const NU: usize, S: System<NX, NU>> AoEst<NX, NU, S> {
     pub fn new(problem: Problem<NX, NU, S>, settings: PlannerSettings) -> Self {
         let cell = problem.sst.selection_radius / problem.system.position_weight();
-        let nodes = Grid::new(problem.world.dims, problem.world.min, problem.world.max, cell);
+        let nodes = Grid::new(problem.world.dims, &problem.world.min, &problem.world.max, cell);
         let cost_bin = problem.sst.selection_radius / settings.cost_weight.max(1e-9);
         let mut p = AoEst { search: Search::new(problem, settings), nodes, density: Density::default(), cost_bin };
         p.rebuild_indices();

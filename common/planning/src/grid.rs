@@ -7,28 +7,34 @@
 //! radius and nearest queries exactly with the true metric evaluated on the candidates,
 //! angle wrap included, and is rebuilt in one pass.
 
+/// Most coordinates a grid indexes (a 3-D position plus a cost coordinate).
+pub const MAX_DIMS: usize = 4;
+
 /// Item ids bucketed by the grid cell of their position.
 #[derive(Debug, Clone)]
 pub struct Grid {
     dims: usize,
-    min: [f64; 3],
+    min: [f64; MAX_DIMS],
     cell: f64,
-    counts: [usize; 3],
+    counts: [usize; MAX_DIMS],
     cells: Vec<Vec<u32>>,
     len: usize,
 }
 
 impl Grid {
     /// A grid over the box [`min`, `max`] in the first `dims` coordinates with cubic
-    /// cells of side `cell`.
-    pub fn new(dims: usize, min: [f64; 3], max: [f64; 3], cell: f64) -> Self {
-        assert!(cell > 0.0 && (1..=3).contains(&dims));
-        let mut counts = [1usize; 3];
+    /// cells of side `cell`. Points outside the box are clamped into its border cells,
+    /// which keeps every query exact.
+    pub fn new(dims: usize, min: &[f64], max: &[f64], cell: f64) -> Self {
+        assert!(cell > 0.0 && (1..=MAX_DIMS).contains(&dims));
+        let mut counts = [1usize; MAX_DIMS];
+        let mut lo = [0.0; MAX_DIMS];
         for i in 0..dims {
+            lo[i] = min[i];
             counts[i] = (((max[i] - min[i]) / cell).ceil() as usize).max(1);
         }
-        let total = counts[0] * counts[1] * counts[2];
-        Grid { dims, min, cell, counts, cells: vec![Vec::new(); total], len: 0 }
+        let total = counts.iter().product();
+        Grid { dims, min: lo, cell, counts, cells: vec![Vec::new(); total], len: 0 }
     }
 
     pub fn len(&self) -> usize {
@@ -48,35 +54,40 @@ impl Grid {
     }
 
     #[inline]
-    fn coords(&self, p: &[f64; 3]) -> [usize; 3] {
-        let mut c = [0usize; 3];
+    fn coord(&self, i: usize, v: f64) -> usize {
+        let k = ((v - self.min[i]) / self.cell).floor();
+        (k.max(0.0) as usize).min(self.counts[i] - 1)
+    }
+
+    #[inline]
+    fn coords(&self, p: &[f64]) -> [usize; MAX_DIMS] {
+        let mut c = [0usize; MAX_DIMS];
         for i in 0..self.dims {
-            let k = ((p[i] - self.min[i]) / self.cell).floor();
-            c[i] = (k.max(0.0) as usize).min(self.counts[i] - 1);
+            c[i] = self.coord(i, p[i]);
         }
         c
     }
 
     #[inline]
-    fn index(&self, c: [usize; 3]) -> usize {
-        (c[2] * self.counts[1] + c[1]) * self.counts[0] + c[0]
+    fn index(&self, c: [usize; MAX_DIMS]) -> usize {
+        ((c[3] * self.counts[2] + c[2]) * self.counts[1] + c[1]) * self.counts[0] + c[0]
     }
 
     /// The index of the cell holding position `p` (positions outside are clamped in).
     #[inline]
-    pub fn cell_of(&self, p: &[f64; 3]) -> usize {
+    pub fn cell_of(&self, p: &[f64]) -> usize {
         self.index(self.coords(p))
     }
 
-    pub fn insert(&mut self, id: u32, p: &[f64; 3]) {
-        let i = self.index(self.coords(p));
+    pub fn insert(&mut self, id: u32, p: &[f64]) {
+        let i = self.cell_of(p);
         self.cells[i].push(id);
         self.len += 1;
     }
 
     /// Removes `id`, which must have been inserted at `p`.
-    pub fn remove(&mut self, id: u32, p: &[f64; 3]) {
-        let i = self.index(self.coords(p));
+    pub fn remove(&mut self, id: u32, p: &[f64]) {
+        let i = self.cell_of(p);
         let cell = &mut self.cells[i];
         let at = cell.iter().position(|&x| x == id).expect("removing an id that is not in the grid");
         cell.remove(at); // keep insertion order: iteration order stays deterministic
@@ -84,23 +95,23 @@ impl Grid {
     }
 
     /// Calls `f` for every id whose cell meets the box of half-width `r` around `p`
-    /// (a superset of the ids within workspace distance `r`).
+    /// (a superset of the ids within distance `r`).
     #[inline]
-    pub fn for_each_near(&self, p: &[f64; 3], r: f64, mut f: impl FnMut(u32)) {
-        let mut lo = [0usize; 3];
-        let mut hi = [0usize; 3];
+    pub fn for_each_near(&self, p: &[f64], r: f64, mut f: impl FnMut(u32)) {
+        let mut lo = [0usize; MAX_DIMS];
+        let mut hi = [0usize; MAX_DIMS];
         for i in 0..self.dims {
-            let a = ((p[i] - r - self.min[i]) / self.cell).floor().max(0.0) as usize;
-            let b = ((p[i] + r - self.min[i]) / self.cell).floor().max(0.0) as usize;
-            lo[i] = a.min(self.counts[i] - 1);
-            hi[i] = b.min(self.counts[i] - 1);
+            lo[i] = self.coord(i, p[i] - r);
+            hi[i] = self.coord(i, p[i] + r);
         }
-        for z in lo[2]..=hi[2] {
-            for y in lo[1]..=hi[1] {
-                let row = (z * self.counts[1] + y) * self.counts[0];
-                for x in lo[0]..=hi[0] {
-                    for &id in &self.cells[row + x] {
-                        f(id);
+        for w in lo[3]..=hi[3] {
+            for z in lo[2]..=hi[2] {
+                for y in lo[1]..=hi[1] {
+                    let row = ((w * self.counts[2] + z) * self.counts[1] + y) * self.counts[0];
+                    for x in lo[0]..=hi[0] {
+                        for &id in &self.cells[row + x] {
+                            f(id);
+                        }
                     }
                 }
             }
@@ -109,8 +120,8 @@ impl Grid {
 
     /// The id minimising `dist`, searching rings of cells outwards from `p` until no
     /// unvisited cell can hold anything closer. `weight` must satisfy
-    /// `dist(id) >= weight · ‖p - pos(id)‖` for every id.
-    pub fn nearest(&self, p: &[f64; 3], weight: f64, mut dist: impl FnMut(u32) -> f64) -> Option<(u32, f64)> {
+    /// `dist(id) >= weight · ‖p - point(id)‖` for every id.
+    pub fn nearest(&self, p: &[f64], weight: f64, mut dist: impl FnMut(u32) -> f64) -> Option<(u32, f64)> {
         if self.len == 0 {
             return None;
         }
@@ -136,37 +147,34 @@ impl Grid {
     }
 
     /// Visits the cells at Chebyshev distance exactly `ring` from cell `c`.
-    fn for_each_in_ring(&self, c: [usize; 3], ring: usize, mut f: impl FnMut(u32)) {
+    fn for_each_in_ring(&self, c: [usize; MAX_DIMS], ring: usize, mut f: impl FnMut(u32)) {
         let r = ring as isize;
-        let range = |i: usize| -> (isize, isize) {
-            if i < self.dims {
-                ((c[i] as isize - r).max(0), (c[i] as isize + r).min(self.counts[i] as isize - 1))
-            } else {
-                (0, 0)
-            }
-        };
-        let (x0, x1) = range(0);
-        let (y0, y1) = range(1);
-        let (z0, z1) = range(2);
-        for z in z0..=z1 {
-            let dz = (z - c[2] as isize).abs();
-            for y in y0..=y1 {
-                let dy = (y - c[1] as isize).abs();
-                let on_shell = dz == r || dy == r;
-                let row = (z as usize * self.counts[1] + y as usize) * self.counts[0];
-                if on_shell {
-                    for x in x0..=x1 {
+        let mut lo = [0isize; MAX_DIMS];
+        let mut hi = [0isize; MAX_DIMS];
+        for i in 0..self.dims {
+            lo[i] = (c[i] as isize - r).max(0);
+            hi[i] = (c[i] as isize + r).min(self.counts[i] as isize - 1);
+        }
+        let off = |i: usize, v: isize| (v - c[i] as isize).abs();
+        for w in lo[3]..=hi[3] {
+            for z in lo[2]..=hi[2] {
+                for y in lo[1]..=hi[1] {
+                    let on_shell = off(3, w) == r || off(2, z) == r || off(1, y) == r;
+                    let row =
+                        (((w as usize * self.counts[2] + z as usize) * self.counts[1]) + y as usize) * self.counts[0];
+                    let mut visit = |x: isize| {
                         for &id in &self.cells[row + x as usize] {
                             f(id);
                         }
-                    }
-                } else {
-                    // Only the two end cells of this row lie on the shell (r > 0 here:
-                    // at r = 0 every row is on the shell).
-                    for x in [c[0] as isize - r, c[0] as isize + r] {
-                        if x >= x0 && x <= x1 {
-                            for &id in &self.cells[row + x as usize] {
-                                f(id);
+                    };
+                    if on_shell {
+                        (lo[0]..=hi[0]).for_each(&mut visit);
+                    } else {
+                        // Only the two end cells of this row lie on the shell (r > 0 here:
+                        // at r = 0 every row is on the shell).
+                        for x in [c[0] as isize - r, c[0] as isize + r] {
+                            if x >= lo[0] && x <= hi[0] {
+                                visit(x);
                             }
                         }
                     }
@@ -181,23 +189,24 @@ mod tests {
     use super::*;
     use rand::Rng;
 
-    fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+    fn dist(a: &[f64; 4], b: &[f64; 4]) -> f64 {
+        a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt()
     }
 
-    /// Oracle test: grid answers equal brute force on seeded random data, 2-D and 3-D.
+    /// Oracle test: grid answers equal brute force on seeded random data, 2-D to 4-D,
+    /// points outside the box included.
     #[test]
     fn nearest_and_radius_match_brute_force() {
-        for dims in [2usize, 3] {
+        for dims in [2usize, 3, 4] {
             let mut rng = aura_model::rng::stream(11, dims as u64);
-            let min = [-3.0, -2.0, 0.0];
-            let max = [3.0, 2.0, if dims == 3 { 3.0 } else { 0.0 }];
-            let mut g = Grid::new(dims, min, max, 0.37);
+            let min = [-3.0, -2.0, 0.0, 0.0];
+            let max = [3.0, 2.0, 3.0, 2.0];
+            let mut g = Grid::new(dims, &min, &max, 0.37);
             let mut pts = Vec::new();
             let sample = |rng: &mut aura_model::rng::Rng| {
-                let mut p = [0.0; 3];
+                let mut p = [0.0; 4];
                 for i in 0..dims {
-                    p[i] = rng.random_range(min[i]..max[i]);
+                    p[i] = rng.random_range(min[i] - 0.5..max[i] + 0.5); // some outside: clamped
                 }
                 p
             };

@@ -36,8 +36,8 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
     pub fn new(problem: Problem<NX, NU, S>, settings: PlannerSettings) -> Self {
         let pw = problem.system.position_weight();
         let (dims, lo, hi) = (problem.world.dims, problem.world.min, problem.world.max);
-        let active = Grid::new(dims, lo, hi, problem.sst.selection_radius / pw);
-        let witness_grid = Grid::new(dims, lo, hi, problem.sst.pruning_radius / pw);
+        let active = Grid::new(dims, &lo, &hi, problem.sst.selection_radius / pw);
+        let witness_grid = Grid::new(dims, &lo, &hi, problem.sst.pruning_radius / pw);
         let mut sst = Sst {
             search: Search::new(problem, settings),
             active,
