@@ -125,12 +125,20 @@ impl SystemVisitor for Job {
                 let root = from_bus::<NX>(&t.root);
                 let start = monotonic_ns();
                 let mut fresh = 0;
-                let found =
-                    if t.kind == TARGET_REROOT && has_tree { find_node(planner.tree(), &root, 3) } else { None };
+                // A restart from the root it already has (a hold that found nothing yet)
+                // continues that search rather than repeating it.
+                let same_root = has_tree && planner.tree().state(planner.tree().root()) == &root;
+                let found = if (t.kind == TARGET_REROOT && has_tree) || same_root {
+                    find_node(planner.tree(), &root, 3)
+                } else {
+                    None
+                };
+                let seconds =
+                    if t.kind == TARGET_RESTART { f.replan.restart_seconds } else { f.dt * f.replan.fraction };
                 let b = match found {
                     Some(id) => {
                         planner.reroot(id).map_err(|e| crate::error::other(format!("re-root: {e}")))?;
-                        budget(&ctx.scenario, t.planner_iterations, t.deadline_ns, f.dt * f.replan.fraction)
+                        budget(&ctx.scenario, t.planner_iterations, t.deadline_ns, seconds)
                     }
                     None if t.kind == TARGET_RESTART => {
                         planner.restart(root);

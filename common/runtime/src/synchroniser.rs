@@ -129,6 +129,10 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sync<'_, NX, NU, S> {
         let now = monotonic_ns();
         c.start_ns = now;
         let (kind, root, iterations, budget_s) = match c.kind {
+            // Further offline rounds continue the same search from the start.
+            Kind::Offline if self.offline_attempts > 0 => {
+                (TARGET_REROOT, c.expected, f.offline.iterations, f.offline.seconds)
+            }
             Kind::Offline => (TARGET_RESTART, c.expected, f.offline.iterations, f.offline.seconds),
             Kind::Hold => (TARGET_RESTART, self.observed, f.replan.restart_iterations, f.replan.restart_seconds),
             Kind::Apply => (TARGET_REROOT, c.expected, f.replan.iterations, f.dt * f.replan.fraction),

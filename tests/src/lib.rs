@@ -1,0 +1,234 @@
+//! The harness of the multi-process tests: builds the service binaries once, runs
+//! `aura-supervisor` on a scenario in a private directory, and always cleans up: on drop a
+//! run kills the supervisor and every child it recorded, then removes the group's files.
+//! Every launch gets its own run id, hence its own iceoryx2 prefix: tests run in parallel.
+use nix::sys::signal::{kill, Signal};
+use nix::unistd::Pid;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::Once;
+use std::time::{Duration, Instant};
+
+/// Where cargo put this test's binaries (target/<profile>).
+pub fn bin_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable");
+    exe.parent().and_then(Path::parent).expect("target/<profile>/deps/..").to_path_buf()
+}
+
+/// The repository root.
+pub fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ is in the repository").to_path_buf()
+}
+
+const SERVICES: [&str; 6] =
+    ["aura-supervisor", "aura-executor", "aura-replanner", "aura-optimiser", "aura-synchroniser", "aura-sim-bridge"];
+
+/// Builds the service binaries (other packages' binaries are not built for this one's tests).
+pub fn build_services() {
+    static BUILD: Once = Once::new();
+    BUILD.call_once(|| {
+        let mut cmd = Command::new(env!("CARGO"));
+        cmd.arg("build").current_dir(repo());
+        if bin_dir().file_name().is_some_and(|n| n == "release") {
+            cmd.arg("--release");
+        }
+        for s in SERVICES {
+            cmd.args(["-p", s]);
+        }
+        let status = cmd.status().expect("cargo build runs");
+        assert!(status.success(), "building the services failed");
+    });
+}
+
+/// A private scratch directory, removed on drop.
+#[derive(Debug)]
+pub struct Scratch(pub PathBuf);
+
+impl Scratch {
+    pub fn new(tag: &str) -> Scratch {
+        static N: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+        let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let dir = std::env::temp_dir().join(format!("aura-test-{}-{tag}-{n}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("scratch dir");
+        Scratch(dir)
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if std::env::var_os("AURA_TEST_KEEP").is_none() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+/// A scenario copied from config/scenarios with `edits` applied: each (key line prefix,
+/// replacement line); the scene path is made absolute.
+pub fn scenario(base: &str, edits: &[(&str, &str)], into: &Path) -> PathBuf {
+    let src = repo().join("config/scenarios").join(base);
+    let mut text = std::fs::read_to_string(&src).expect("scenario");
+    let scene_dir = repo().join("config/scenes");
+    text = text.replace("scene = \"../scenes/", &format!("scene = \"{}/", scene_dir.display()));
+    for (key, line) in edits {
+        let mut done = false;
+        text = text
+            .lines()
+            .map(|l| {
+                if !done && l.trim_start().starts_with(key) {
+                    done = true;
+                    line.to_string()
+                } else {
+                    l.to_string()
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n");
+        assert!(done, "no line starting with `{key}` in {base}");
+    }
+    let path = into.join(base);
+    std::fs::write(&path, text).expect("write scenario");
+    path
+}
+
+/// A running (or finished) `aura-supervisor`.
+#[derive(Debug)]
+pub struct Run {
+    pub out: PathBuf,
+    child: Option<Child>,
+    pub status: Option<ExitStatus>,
+    pub stderr_path: PathBuf,
+}
+
+impl Run {
+    /// Starts the supervisor on `scenario`, writing into `out`.
+    pub fn start(scenario: &Path, out: &Path) -> Run {
+        build_services();
+        let stderr_path = out.with_extension("stderr");
+        let err = std::fs::File::create(&stderr_path).expect("stderr file");
+        let child = Command::new(bin_dir().join("aura-supervisor"))
+            .arg(scenario)
+            .arg("--out")
+            .arg(out)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(err)
+            .spawn()
+            .expect("aura-supervisor starts");
+        Run { out: out.to_path_buf(), child: Some(child), status: None, stderr_path }
+    }
+
+    pub fn pid(&self) -> u32 {
+        self.child.as_ref().map(|c| c.id()).unwrap_or(0)
+    }
+
+    /// Waits for the supervisor to exit; panics (after cleaning up) past `limit`.
+    pub fn wait(&mut self, limit: Duration) -> ExitStatus {
+        let until = Instant::now() + limit;
+        loop {
+            if let Some(s) = self.child.as_mut().and_then(|c| c.try_wait().expect("try_wait")) {
+                self.child = None;
+                self.status = Some(s);
+                return s;
+            }
+            if let Some(s) = self.status {
+                return s;
+            }
+            assert!(Instant::now() < until, "the run did not end within {limit:?}: {}", self.stderr());
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    pub fn stderr(&self) -> String {
+        std::fs::read_to_string(&self.stderr_path).unwrap_or_default()
+    }
+
+    pub fn file(&self, name: &str) -> String {
+        std::fs::read_to_string(self.out.join(name)).unwrap_or_else(|e| panic!("{name}: {e}\n{}", self.stderr()))
+    }
+
+    /// (module, pid, program, args) of every process the supervisor started, in order.
+    pub fn processes(&self) -> Vec<(String, u32, String, String)> {
+        let text = std::fs::read_to_string(self.out.join("processes.csv")).unwrap_or_default();
+        text.lines()
+            .filter_map(|l| {
+                let mut f = l.splitn(4, ',');
+                Some((f.next()?.to_string(), f.next()?.parse().ok()?, f.next()?.to_string(), f.next()?.to_string()))
+            })
+            .collect()
+    }
+
+    /// The latest pid of `module`, once the supervisor started it.
+    pub fn pid_of(&self, module: &str) -> Option<u32> {
+        self.processes().into_iter().rev().find(|p| p.0 == module).map(|p| p.1)
+    }
+
+    /// The group's iceoryx2 prefix (from the children's arguments).
+    pub fn prefix(&self) -> Option<String> {
+        let p = self.processes();
+        let args = &p.first()?.3;
+        let mut it = args.split(' ');
+        while let Some(a) = it.next() {
+            if a == "--prefix" {
+                return it.next().map(str::to_string);
+            }
+        }
+        None
+    }
+
+    /// Waits until `module`'s log contains `needle`.
+    pub fn wait_for_log(&self, module: &str, needle: &str, limit: Duration) {
+        let until = Instant::now() + limit;
+        let path = self.out.join("logs").join(format!("{module}.log"));
+        while !std::fs::read_to_string(&path).unwrap_or_default().contains(needle) {
+            assert!(Instant::now() < until, "`{needle}` never appeared in {}", path.display());
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+}
+
+/// Whether a process with this pid exists (a zombie counts as gone).
+pub fn alive(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(stat) => !stat.rsplit(')').next().unwrap_or("").trim_start().starts_with('Z'),
+        Err(_) => false,
+    }
+}
+
+/// /dev/shm files with this prefix.
+pub fn shm_files(prefix: &str) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+        for e in entries.flatten() {
+            if e.file_name().to_string_lossy().starts_with(prefix) {
+                out.push(e.path());
+            }
+        }
+    }
+    out
+}
+
+impl Drop for Run {
+    fn drop(&mut self) {
+        // Whatever happened, leave no process and no shared memory behind.
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+        for (_, pid, _, _) in self.processes() {
+            if alive(pid) {
+                let _ = kill(Pid::from_raw(pid as i32), Signal::SIGKILL);
+            }
+        }
+        if let Some(prefix) = self.prefix() {
+            for f in shm_files(&prefix) {
+                let _ = std::fs::remove_file(f);
+            }
+        }
+    }
+}
+
+/// The `cycle` column of trajectory.csv.
+pub fn cycles_of(trajectory: &str) -> Vec<u64> {
+    trajectory.lines().skip(1).filter_map(|l| l.split(',').next()?.parse().ok()).collect()
+}
