@@ -24,6 +24,10 @@ pub struct PlannerBenchArgs {
     /// Batch size of the parallel SST variant.
     #[arg(long, default_value_t = 256)]
     pub batch: usize,
+    /// Also run OMPL's control::SST on the same scenes and seeds, side by side, with this
+    /// anchor binary (build it with common/planning/benches/ompl/build.sh).
+    #[arg(long)]
+    pub ompl: Option<PathBuf>,
     /// Where the raw results (one JSON line per run) and the table go.
     #[arg(long, default_value = "results/bench_planners")]
     pub out: PathBuf,
@@ -60,7 +64,8 @@ pub fn run(args: PlannerBenchArgs) -> Result<ExitCode> {
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let raw_path = args.out.join("raw.jsonl");
     let mut raw = std::fs::File::create(&raw_path).with_context(|| format!("cannot write {}", raw_path.display()))?;
-    let total = scenes.len() as u64 * variants.len() as u64 * args.seeds;
+    let per_scene = variants.len() as u64 + u64::from(args.ompl.is_some());
+    let total = scenes.len() as u64 * per_scene * args.seeds;
     let bar = ProgressBar::new(total);
     bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {msg} (eta {eta})").expect("template"));
     let mut rows = Vec::new();
@@ -79,6 +84,22 @@ pub fn run(args: PlannerBenchArgs) -> Result<ExitCode> {
             }
             rows.push(Row::from_records(&scene.name, v.label, &records));
         }
+        if let Some(anchor) = &args.ompl {
+            // OMPL reads the neutral JSON: write the scene exactly as we parsed it.
+            let json = args.out.join(format!("{}.json", scene.name));
+            std::fs::write(&json, scene.to_json())?;
+            let mut records = Vec::new();
+            for seed in 1..=args.seeds {
+                bar.set_message(format!("{} ompl-sst seed {seed}", scene.name));
+                let r = run_ompl(anchor, &json, args.time, seed)?;
+                let line = serde_json::json!({"scene": scene.name, "planner": OMPL_LABEL, "seed": seed,
+                    "seconds_limit": args.time, "record": r});
+                writeln!(raw, "{line}")?;
+                records.push(r);
+                bar.inc(1);
+            }
+            rows.push(Row::from_records(&scene.name, OMPL_LABEL, &records));
+        }
     }
     bar.finish_and_clear();
     let table = render(&rows, args.seeds, args.time);
@@ -86,6 +107,34 @@ pub fn run(args: PlannerBenchArgs) -> Result<ExitCode> {
     std::fs::write(args.out.join("table.md"), &table)?;
     println!("raw results: {}", raw_path.display());
     Ok(ExitCode::SUCCESS)
+}
+
+const OMPL_LABEL: &str = "ompl-sst (same run)";
+
+/// One run of the OMPL anchor binary, read back from the JSON line it prints.
+fn run_ompl(anchor: &std::path::Path, scene: &std::path::Path, seconds: f64, seed: u64) -> Result<RunRecord> {
+    let out = std::process::Command::new(anchor)
+        .arg(scene)
+        .arg(seconds.to_string())
+        .arg(seed.to_string())
+        .output()
+        .with_context(|| format!("cannot run the OMPL anchor {}", anchor.display()))?;
+    anyhow::ensure!(out.status.success(), "{} failed: {}", anchor.display(), String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).context("the OMPL anchor printed no JSON")?;
+    let num = |k: &str| v[k].as_f64();
+    Ok(RunRecord {
+        iterations: v["iterations"].as_u64().unwrap_or(0),
+        seconds: num("seconds").unwrap_or(0.0),
+        iterations_per_second: num("iterations_per_second").unwrap_or(0.0),
+        first_solution_s: num("first_solution_s"),
+        cost: num("cost"),
+        cost_at: v["cost_at"]
+            .as_array()
+            .map(|a| a.iter().filter_map(|p| Some((p[0].as_f64()?, p[1].as_f64()))).collect())
+            .unwrap_or_default(),
+        improvements: Vec::new(),
+        tree_nodes: 0,
+    })
 }
 
 struct OneRun {
@@ -155,12 +204,17 @@ fn render(rows: &[Row], seeds: u64, time: f64) -> String {
     );
     for r in rows {
         let ompl = OMPL_SST.iter().find(|o| o.0 == r.scene);
+        let same_run = rows.iter().find(|o| o.scene == r.scene && o.planner == OMPL_LABEL);
         s += &format!(
             "| {} | {} | {:.0} | {} | {} | {}/{} | {} | {} | {} | {} | {} |\n",
             r.scene,
             r.planner,
             r.rate,
-            ompl.map_or("—".into(), |o| format!("{:.1}×", r.rate / o.1)),
+            match (same_run, ompl) {
+                (Some(o), _) => format!("{:.1}×", r.rate / o.rate),
+                (None, Some(o)) => format!("{:.1}× (issue anchor)", r.rate / o.1),
+                (None, None) => "—".into(),
+            },
             fmt(r.first, 2),
             r.solved,
             r.runs,
