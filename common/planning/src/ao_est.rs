@@ -10,7 +10,7 @@ use crate::grid::Grid;
 use crate::planner::{PlannerKind, PlannerSettings};
 use crate::problem::Problem;
 use crate::prune;
-use crate::search::{Expand, Hint, Proposal, Search};
+use crate::search::{Expand, Proposal, Search};
 use crate::tree::NodeId;
 use aura_model::rng::Rng;
 use aura_model::{State, System};
@@ -119,15 +119,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for 
         } else {
             self.density.pick(rng)?
         };
-        let control = sys.sample_control(rng);
-        let state = s.problem.propagate_valid(tree.state(parent), &control)?;
-        Some(Proposal {
-            parent,
-            parent_generation: tree.node(parent).generation,
-            state,
-            control,
-            hint: Hint::default(),
-        })
+        s.extend(parent, rng)
     }
 
     fn apply(&mut self, p: Proposal<NX, NU>) {

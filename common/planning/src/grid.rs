@@ -218,7 +218,7 @@ mod tests {
             for id in (0..400u32).step_by(3) {
                 g.remove(id, &pts[id as usize]);
             }
-            let alive = |id: u32| id % 3 != 0;
+            let alive = |id: u32| !id.is_multiple_of(3);
             for _ in 0..300 {
                 let q = sample(&mut rng);
                 let (id, d) = g.nearest(&q, 1.0, |id| dist(&q, &pts[id as usize])).unwrap();

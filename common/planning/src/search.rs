@@ -73,6 +73,15 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Search<NX, NU, S> {
         }
     }
 
+    /// Holds a random control from `parent` for one control duration: the proposal, or
+    /// `None` if the edge is invalid.
+    pub fn extend(&self, parent: NodeId, rng: &mut Rng) -> Option<Proposal<NX, NU>> {
+        let control = self.problem.system.sample_control(rng);
+        let state = self.problem.propagate_valid(self.tree.state(parent), &control)?;
+        let parent_generation = self.tree.node(parent).generation;
+        Some(Proposal { parent, parent_generation, state, control, hint: Hint::default() })
+    }
+
     /// Edge cost: the metric distance between consecutive states.
     #[inline]
     pub fn edge_cost(&self, a: &State<NX>, b: &State<NX>) -> f64 {

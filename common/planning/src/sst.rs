@@ -177,12 +177,10 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for 
     fn propose(&self, rng: &mut Rng) -> Option<Proposal<NX, NU>> {
         let target = self.search.sample_target(rng);
         let parent = self.best_near(&target);
-        let control = self.system().sample_control(rng);
-        let from = self.tree().state(parent);
-        let state = self.search.problem.propagate_valid(from, &control)?;
-        let hint =
-            Hint { nearest: self.near_witness(&state, 0).map(|(w, _)| w as u32), known: self.witnesses.len() as u32 };
-        Some(Proposal { parent, parent_generation: self.tree().node(parent).generation, state, control, hint })
+        let mut p = self.search.extend(parent, rng)?;
+        p.hint =
+            Hint { nearest: self.near_witness(&p.state, 0).map(|(w, _)| w as u32), known: self.witnesses.len() as u32 };
+        Some(p)
     }
 
     fn apply(&mut self, p: Proposal<NX, NU>) {
