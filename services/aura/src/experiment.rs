@@ -144,3 +144,36 @@ fn run_tracking(a: TrackingArgs) -> Result<ExitCode> {
     println!("  files in {}", a.out.display());
     Ok(ExitCode::SUCCESS)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(system: SystemArg, scene: Option<PathBuf>, out: PathBuf) -> TrackingArgs {
+        TrackingArgs {
+            system,
+            trials: 2,
+            seed: 1,
+            out,
+            scene,
+            samples: 20,
+            iterations: 2,
+            lr: 0.05,
+            steps: 3,
+            sample_sigma_scale: 1.0,
+        }
+    }
+
+    #[test]
+    fn tracking_runs_on_the_default_scene_and_refuses_a_scene_of_another_system() {
+        let out = std::env::temp_dir().join(format!("aura-cli-tracking-{}", std::process::id()));
+        run_tracking(args(SystemArg::DoubleIntegrator, None, out.clone())).unwrap();
+        for f in ["steps.csv", "trials.csv", "summary.json", "summary.md", "error_per_step.svg"] {
+            assert!(out.join(f).exists(), "{f} missing");
+        }
+        let car_scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/scenes/car_two_routes.toml");
+        let e = run_tracking(args(SystemArg::DoubleIntegrator, Some(car_scene), out.clone())).unwrap_err();
+        assert!(e.to_string().contains("is not a DoubleIntegrator scene"), "{e}");
+        let _ = std::fs::remove_dir_all(out);
+    }
+}
