@@ -9,6 +9,9 @@ use aura_bus::{names, Bus, Group, Heartbeat, Inbox, Module, Outbox, Report, RunC
 use std::path::PathBuf;
 use std::time::Duration;
 
+/// The nice value the replanner and the optimiser give themselves.
+pub const WORKER_NICE: i32 = 10;
+
 /// How often an idle module says it is alive.
 pub const HEARTBEAT_PERIOD: Duration = Duration::from_millis(250);
 
@@ -174,6 +177,14 @@ pub fn waitset() -> Result<WaitSet<ipc::Service>> {
 /// Runs a module's `main`: tracing, arguments, then `body`; the process exit code.
 pub fn main_of(module: Module, body: fn(Ctx) -> Result<Exit>) -> std::process::ExitCode {
     crate::telemetry::init();
+    if matches!(module, Module::Replanner | Module::Optimiser) {
+        // The anytime workers use every cycle's budget; the latency path (bridge, executor,
+        // synchroniser) must be able to preempt them at once. Before any thread exists, so
+        // rayon's workers inherit it.
+        if let Err(e) = rustix::process::nice(WORKER_NICE) {
+            tracing::warn!("cannot lower the priority: {e}");
+        }
+    }
     let run = || -> Result<Exit> {
         let args = ServiceArgs::parse(std::env::args().skip(1))?;
         let ctx = Ctx::open(module, args)?;

@@ -108,6 +108,10 @@ struct Sync<'a, const NX: usize, const NU: usize, S: System<NX, NU>> {
     run_start_ns: u64,
     offline_attempts: u32,
     finished: bool,
+    command_sent_ns: u64,
+    /// A one-thread pool that runs on this thread: the candidate evaluation (parallel
+    /// code in aura-optimise) never waits for another thread to wake up.
+    pool: rayon::ThreadPool,
 }
 
 impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sync<'_, NX, NU, S> {
@@ -157,6 +161,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sync<'_, NX, NU, S> {
                 duration_s: if c.kind == Kind::Hold { 0.0 } else { f.dt },
                 next_deadline_ns,
             })?;
+            self.command_sent_ns = monotonic_ns();
         }
         let predicted = self.problem.system.propagate(&self.observed, &c.control, f.dt);
         let edges: Vec<Edge> =
@@ -321,8 +326,9 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sync<'_, NX, NU, S> {
             self.finish(&c, OUTCOME_TIME_LIMIT, "wall-clock limit")?;
             return Ok(None);
         }
-        let decision =
-            decide(&self.problem, &loss, &plans, &c.children, candidates.as_ref(), &x, f.replan.restart_threshold);
+        let decision = self.pool.install(|| {
+            decide(&self.problem, &loss, &plans, &c.children, candidates.as_ref(), &x, f.replan.restart_threshold)
+        });
         let next = match decision {
             Decision::Follow { plan, control, source, .. } => {
                 let mut chosen = plans[plan].clone();
@@ -347,7 +353,8 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sync<'_, NX, NU, S> {
             }
         };
         let next = self.begin(next)?;
-        self.ctx.report_span(c.k, WHAT_DECISION, decided_from, monotonic_ns(), 0, UNIT_NANOSECONDS, 0);
+        // The decision latency: last input received → next command published.
+        self.ctx.report_span(c.k, WHAT_DECISION, decided_from, self.command_sent_ns, 0, UNIT_NANOSECONDS, 0);
         Ok(Some(next))
     }
 
@@ -425,6 +432,12 @@ impl SystemVisitor for Job {
             run_start_ns: monotonic_ns(),
             offline_attempts: 0,
             finished: false,
+            command_sent_ns: 0,
+            pool: rayon::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .use_current_thread()
+                .build()
+                .map_err(|e| crate::error::other(format!("thread pool: {e}")))?,
         };
         let waitset = service::waitset()?;
         let _g = [

@@ -7,8 +7,10 @@ mod bench;
 mod bench_optimiser;
 mod bench_planners;
 mod experiment;
+mod launch;
 mod plan;
 mod plan_svg;
+mod trace;
 
 /// AURA: asymptotically optimal, uncertainty-robust replanning for kinodynamic robots.
 #[derive(Debug, Parser)]
@@ -32,6 +34,11 @@ enum Command {
         #[command(subcommand)]
         command: bench::BenchCommand,
     },
+    /// Run a scenario as the multi-process runtime (supervisor, executor, replanner,
+    /// optimiser, synchroniser, bridge); write the run directory.
+    Launch(launch::LaunchArgs),
+    /// Percentiles of each module's work and each bus hop of a run directory.
+    Trace(trace::TraceArgs),
 }
 
 fn main() -> ExitCode {
@@ -40,6 +47,8 @@ fn main() -> ExitCode {
         Command::Plan(args) => plan::run(args),
         Command::Experiment { command } => experiment::run(command),
         Command::Bench { command } => bench::run(command),
+        Command::Launch(args) => launch::run(args),
+        Command::Trace(args) => trace::run(args),
     };
     match result {
         Ok(code) => code,

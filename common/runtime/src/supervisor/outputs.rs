@@ -2,7 +2,7 @@
 //! summary.json, trajectory.csv, cycles.csv and picture.svg.
 use aura_bus::*;
 use aura_model::{Obstacle, Scene};
-use aura_plot::{Canvas, Rect, Style};
+use aura_plot::{Canvas, Rect, Style, TextStyle};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -146,6 +146,18 @@ pub fn picture_svg(scene: &Scene, rec: &Recorder) -> String {
     c.polyline(&executed, &Style::stroke("#c03030", 2.0));
     c.circle((scene.goal[0], scene.goal[1]), scene.goal_radius.max(0.05), &Style::stroke("#30a050", 2.0));
     c.dot((scene.start[0], scene.start[1]), 4.0, &Style::fill("#000000"));
+    // Legend, in pixels at the top left.
+    let legend = [
+        ("#c03030", "executed (observed states)"),
+        ("#e0a030", "first plan (offline)"),
+        ("#30a050", "last plan"),
+        ("#b8cfe6", "final tree"),
+    ];
+    for (i, (color, label)) in legend.iter().enumerate() {
+        let y = 36.0 + 16.0 * i as f64;
+        c.rect_px(Rect::new(28.0, y - 8.0, 44.0, y - 2.0), &Style::fill(color));
+        c.text_px((50.0, y), label, &TextStyle::sized(11.0));
+    }
     c.finish()
 }
 

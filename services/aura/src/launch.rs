@@ -1,0 +1,36 @@
+//! `aura launch SCENARIO.toml [--out DIR]`: runs a scenario as the multi-process runtime.
+//! The `aura` process becomes `aura-supervisor` (exec), so signals, the exit code and the
+//! process tree are exactly the supervisor's: 0 goal reached, 2 bad scenario, 3 goal not
+//! reached, 4 a service failed, 5 bridge fault, 130 interrupted, 1 internal error.
+use anyhow::{Context, Result};
+use clap::Args;
+use std::os::unix::process::CommandExt;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Debug, Args)]
+pub struct LaunchArgs {
+    /// The scenario (config/scenarios/*.toml).
+    pub scenario: PathBuf,
+    /// The run directory (default: runs/NAME-RUNID).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+pub fn run(args: LaunchArgs) -> Result<ExitCode> {
+    let exe = std::env::current_exe().context("cannot find the aura executable")?;
+    let supervisor = exe.with_file_name("aura-supervisor");
+    let mut cmd = std::process::Command::new(&supervisor);
+    cmd.arg(&args.scenario);
+    if let Some(out) = &args.out {
+        cmd.arg("--out").arg(out);
+    }
+    // exec only returns on failure.
+    let e = cmd.exec();
+    Err(e).with_context(|| {
+        format!(
+            "cannot start {} (build it with `cargo build -p aura-supervisor -p aura-executor -p aura-replanner -p aura-optimiser -p aura-synchroniser -p aura-sim-bridge`)",
+            supervisor.display()
+        )
+    })
+}

@@ -1,0 +1,106 @@
+//! `aura trace RUN_DIR...`: percentiles of every module's work, the synchroniser's decision
+//! and every bus hop, from the runs' cycles.csv (several runs are pooled).
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Debug, Args)]
+pub struct TraceArgs {
+    /// Run directories written by `aura launch` (their spans are pooled).
+    #[arg(required = true)]
+    pub run_dirs: Vec<PathBuf>,
+}
+
+/// The `q`-quantile (0..=1) of sorted values, nearest rank.
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
+    sorted[rank - 1]
+}
+
+/// Durations in µs per (module, what) from cycles.csv text.
+fn durations(csv: &str) -> Result<BTreeMap<(String, String), Vec<f64>>> {
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().context("cycles.csv is empty")?.split(',').collect();
+    let col = |name: &str| {
+        header.iter().position(|h| *h == name).with_context(|| format!("cycles.csv has no `{name}` column"))
+    };
+    let (m, w, d) = (col("module")?, col("what")?, col("duration_us")?);
+    let mut out: BTreeMap<(String, String), Vec<f64>> = BTreeMap::new();
+    for (i, line) in lines.enumerate() {
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != header.len() {
+            bail!("cycles.csv line {}: {} fields, expected {}", i + 2, f.len(), header.len());
+        }
+        let v: f64 = f[d].parse().with_context(|| format!("cycles.csv line {}: duration `{}`", i + 2, f[d]))?;
+        // A hop is named by its message; the receiver is in the module column.
+        let key = if f[w].starts_with("hop:") {
+            ("bus".to_string(), format!("{} → {}", f[w], f[m]))
+        } else {
+            (f[m].to_string(), f[w].to_string())
+        };
+        out.entry(key).or_default().push(v);
+    }
+    Ok(out)
+}
+
+/// The table `aura trace` prints.
+fn table(groups: &BTreeMap<(String, String), Vec<f64>>) -> String {
+    let mut s = format!(
+        "{:<14} {:<36} {:>7} {:>11} {:>11} {:>11} {:>11}\n",
+        "module", "span", "count", "p50 µs", "p95 µs", "p99 µs", "max µs"
+    );
+    for ((module, what), v) in groups {
+        let mut v = v.clone();
+        v.sort_by(f64::total_cmp);
+        s += &format!(
+            "{:<14} {:<36} {:>7} {:>11.1} {:>11.1} {:>11.1} {:>11.1}\n",
+            module,
+            what,
+            v.len(),
+            quantile(&v, 0.50),
+            quantile(&v, 0.95),
+            quantile(&v, 0.99),
+            v[v.len() - 1]
+        );
+    }
+    s
+}
+
+pub fn run(args: TraceArgs) -> Result<ExitCode> {
+    let mut groups: BTreeMap<(String, String), Vec<f64>> = BTreeMap::new();
+    for dir in &args.run_dirs {
+        let path = dir.join("cycles.csv");
+        let csv = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+        for (k, v) in durations(&csv).with_context(|| path.display().to_string())? {
+            groups.entry(k).or_default().extend(v);
+        }
+    }
+    if groups.is_empty() {
+        bail!("no spans recorded in {} run(s)", args.run_dirs.len());
+    }
+    print!("{}", table(&groups));
+    Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_by_module_and_hop() {
+        let mut csv = String::from("cycle,module,what,start_s,end_s,duration_us,budget,unit,done,flags\n");
+        for i in 1..=100 {
+            csv += &format!("{i},synchroniser,decision,0,0,{i}.0,0,ns,0,0\n");
+            csv += &format!("{i},executor,hop:command,0,0,5.0,0,ns,0,0\n");
+        }
+        let g = durations(&csv).unwrap();
+        let mut d = g[&("synchroniser".to_string(), "decision".to_string())].clone();
+        d.sort_by(f64::total_cmp);
+        assert_eq!((quantile(&d, 0.5), quantile(&d, 0.99), quantile(&d, 1.0)), (50.0, 99.0, 100.0));
+        assert!(g.contains_key(&("bus".to_string(), "hop:command → executor".to_string())));
+        assert!(table(&g).contains("decision"));
+        assert!(durations("cycle,module\n1,x\n").is_err());
+    }
+}
