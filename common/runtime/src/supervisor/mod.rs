@@ -167,6 +167,7 @@ impl Supervisor<'_> {
             }
         }
         let mut rec = Recorder::default();
+        let mut last_sweep = Instant::now();
         let mut finishing: Option<Instant> = None;
         let health_timeout = Duration::from_secs_f64(f.supervision.health_timeout_s);
         let backoff = Duration::from_millis(f.supervision.backoff_ms);
@@ -228,6 +229,15 @@ impl Supervisor<'_> {
             }
             if let Some(why) = failed {
                 break Outcome::ServiceFailed(why);
+            }
+            // iceoryx2's own dead-node detection, once a second: catches a member that is
+            // not our child (a bridge's helper process) and frees what it held.
+            if last_sweep.elapsed() > Duration::from_secs(1) {
+                last_sweep = Instant::now();
+                let dead = Group::cleanup_dead_nodes(bus.config());
+                if dead > 0 {
+                    tracing::warn!(dead, "cleaned up dead iceoryx2 nodes");
+                }
             }
             if started.elapsed() > wall_limit {
                 break Outcome::NotReached("the supervisor's wall-clock limit".into());
