@@ -1,34 +1,21 @@
-//! The synchroniser: the cycle barrier and the decision. It runs the offline phase, then
-//! every cycle publishes the command and the target, waits for the observation, the plan
-//! set and the candidates (lockstep: until every live module reported; realtime: until
-//! the observation, whoever is late gets a fallback), decides, and records the cycle.
+//! One synchroniser cycle: what it waits for, how it begins (command + target), when it
+//! is ready, and how it ends (record, decision, next cycle or the run's end).
 use crate::convert::{from_bus, to_bus};
 use crate::decide::{decide, Decision, Source};
 use crate::error::Result;
 use crate::optimiser::scene_loss;
-use crate::plans::{self, Plan};
+use crate::plans::Plan;
 use crate::scenario::{ClockMode, Scenario};
-use crate::service::{self, Ctx, Exit};
+use crate::service::Ctx;
 use aura_bus::*;
-use aura_model::{Control, Scene, State, System, SystemVisitor};
+use aura_model::{Control, State, System};
 use aura_optimise::{Candidates, Child};
 use aura_planning::Problem;
 use std::collections::BTreeMap;
-use std::time::Duration;
-
-/// The synchroniser process's body.
-pub fn run(ctx: Ctx) -> Result<Exit> {
-    let scene = ctx.scenario.scene.clone();
-    scene.visit(Job { ctx })
-}
-
-struct Job {
-    ctx: Ctx,
-}
 
 /// What the current cycle is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Kind {
+pub(super) enum Kind {
     /// Cycle 0: plan for T_init.
     Offline,
     /// Execute a control while replanning and optimising.
@@ -39,43 +26,46 @@ enum Kind {
 
 /// The cycle in flight and what it waits for.
 #[derive(Debug, Clone)]
-struct Cycle<const NX: usize, const NU: usize> {
-    k: u64,
-    kind: Kind,
-    start_ns: u64,
+pub(super) struct Cycle<const NX: usize, const NU: usize> {
+    pub(super) k: u64,
+    pub(super) kind: Kind,
+    pub(super) start_ns: u64,
     /// Realtime: when the observation is due.
-    due_ns: u64,
-    control: Control<NU>,
+    pub(super) due_ns: u64,
+    pub(super) control: Control<NU>,
     /// The state the control should reach (the hold state for a hold).
-    expected: State<NX>,
+    pub(super) expected: State<NX>,
     /// Index of π* in the plan set the control came from, and why this control.
-    plan: u32,
-    source: u32,
-    fallbacks: u32,
-    children: Vec<Child<NX, NU>>,
-    expect_replanner: bool,
-    expect_optimiser: bool,
-    obs: Option<Observation>,
-    plans: Option<(PlanSetHeader, Vec<Plan<NX, NU>>)>,
-    candidates: Option<(CandidateHeader, Candidates<NX, NU>)>,
-    last_input_ns: u64,
+    pub(super) plan: u32,
+    pub(super) source: u32,
+    pub(super) fallbacks: u32,
+    pub(super) children: Vec<Child<NX, NU>>,
+    pub(super) expect_replanner: bool,
+    pub(super) expect_optimiser: bool,
+    pub(super) obs: Option<Observation>,
+    pub(super) plans: Option<(PlanSetHeader, Vec<Plan<NX, NU>>)>,
+    pub(super) candidates: Option<(CandidateHeader, Candidates<NX, NU>)>,
+    pub(super) last_input_ns: u64,
 }
 
 /// Running totals for the summary.
 #[derive(Debug, Default)]
-struct Totals {
-    offline_ns: u64,
-    execution_ns: u64,
-    blocking_ns: u64,
-    cost: f64,
-    tracking_sum: f64,
-    tracking_n: u64,
-    late_optimiser: u64,
-    late_replanner: u64,
-    restart_plans: u64,
+pub(super) struct Totals {
+    pub(super) offline_ns: u64,
+    pub(super) execution_ns: u64,
+    pub(super) blocking_ns: u64,
+    pub(super) cost: f64,
+    pub(super) tracking_sum: f64,
+    pub(super) tracking_n: u64,
+    pub(super) late_optimiser: u64,
+    pub(super) late_replanner: u64,
+    pub(super) restart_plans: u64,
 }
 
-fn candidates_of<const NX: usize, const NU: usize>(h: &CandidateHeader, records: &[Candidate]) -> Candidates<NX, NU> {
+pub(super) fn candidates_of<const NX: usize, const NU: usize>(
+    h: &CandidateHeader,
+    records: &[Candidate],
+) -> Candidates<NX, NU> {
     let (b, c) = (h.samples as usize, h.children as usize);
     let mut samples = vec![State::<NX>::zeros(); b];
     let mut controls = vec![Control::<NU>::zeros(); b * c];
@@ -91,44 +81,44 @@ fn candidates_of<const NX: usize, const NU: usize>(h: &CandidateHeader, records:
     Candidates { children: c, samples, controls, errors, iterations: h.steps as usize }
 }
 
-struct Sync<'a, const NX: usize, const NU: usize, S: System<NX, NU>> {
-    ctx: &'a Ctx,
-    scenario: &'a Scenario,
-    problem: Problem<NX, NU, S>,
-    command: Outbox<Command>,
-    target: SliceOutbox<TargetHeader, Edge>,
-    record: Outbox<CycleRecord>,
-    summary: Outbox<RunSummary>,
-    up: BTreeMap<u32, bool>,
+pub(super) struct Sync<'a, const NX: usize, const NU: usize, S: System<NX, NU>> {
+    pub(super) ctx: &'a Ctx,
+    pub(super) scenario: &'a Scenario,
+    pub(super) problem: Problem<NX, NU, S>,
+    pub(super) command: Outbox<Command>,
+    pub(super) target: SliceOutbox<TargetHeader, Edge>,
+    pub(super) record: Outbox<CycleRecord>,
+    pub(super) summary: Outbox<RunSummary>,
+    pub(super) up: BTreeMap<u32, bool>,
     /// π*, the plan being followed (root = the state the current control leads to... once
     /// advanced), for a late replanner.
-    pi_star: Option<Plan<NX, NU>>,
-    observed: State<NX>,
-    totals: Totals,
-    run_start_ns: u64,
-    offline_attempts: u32,
-    finished: bool,
-    command_sent_ns: u64,
+    pub(super) pi_star: Option<Plan<NX, NU>>,
+    pub(super) observed: State<NX>,
+    pub(super) totals: Totals,
+    pub(super) run_start_ns: u64,
+    pub(super) offline_attempts: u32,
+    pub(super) finished: bool,
+    pub(super) command_sent_ns: u64,
     /// A one-thread pool that runs on this thread: the candidate evaluation (parallel
     /// code in aura-optimise) never waits for another thread to wake up.
-    pool: rayon::ThreadPool,
+    pub(super) pool: rayon::ThreadPool,
 }
 
 impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sync<'_, NX, NU, S> {
-    fn realtime(&self) -> bool {
+    pub(super) fn realtime(&self) -> bool {
         self.scenario.file.clock == ClockMode::Realtime
     }
 
-    fn wall_ns(&self, plant_s: f64) -> u64 {
+    pub(super) fn wall_ns(&self, plant_s: f64) -> u64 {
         (plant_s * self.scenario.file.time_scale * 1e9) as u64
     }
 
-    fn is_up(&self, m: Module) -> bool {
+    pub(super) fn is_up(&self, m: Module) -> bool {
         self.up.get(&(m as u32)).copied().unwrap_or(false)
     }
 
     /// Publishes command and target of a new cycle.
-    fn begin(&mut self, mut c: Cycle<NX, NU>) -> Result<Cycle<NX, NU>> {
+    pub(super) fn begin(&mut self, mut c: Cycle<NX, NU>) -> Result<Cycle<NX, NU>> {
         let f = &self.scenario.file;
         let now = monotonic_ns();
         c.start_ns = now;
@@ -189,7 +179,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sync<'_, NX, NU, S> {
     }
 
     /// Whether the cycle can be decided now.
-    fn ready(&self, c: &Cycle<NX, NU>) -> bool {
+    pub(super) fn ready(&self, c: &Cycle<NX, NU>) -> bool {
         let plans_in = c.plans.is_some() || !c.expect_replanner;
         let cands_in = c.candidates.is_some() || !c.expect_optimiser;
         match c.kind {
@@ -199,7 +189,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sync<'_, NX, NU, S> {
         }
     }
 
-    fn finish(&mut self, c: &Cycle<NX, NU>, outcome: u32, detail: &str) -> Result<()> {
+    pub(super) fn finish(&mut self, c: &Cycle<NX, NU>, outcome: u32, detail: &str) -> Result<()> {
         let t = &self.totals;
         let mut s = RunSummary {
             header: self.ctx.bus.header(c.k),
@@ -227,7 +217,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sync<'_, NX, NU, S> {
     }
 
     /// Ends cycle `c`: records it, decides the next one (or finishes).
-    fn conclude(&mut self, mut c: Cycle<NX, NU>) -> Result<Option<Cycle<NX, NU>>> {
+    pub(super) fn conclude(&mut self, mut c: Cycle<NX, NU>) -> Result<Option<Cycle<NX, NU>>> {
         let f = self.scenario.file.clone();
         let loss = scene_loss(&self.problem.system, &self.scenario.scene);
         let _span = tracing::info_span!("cycle", module = "synchroniser", cycle = c.k).entered();
@@ -358,7 +348,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sync<'_, NX, NU, S> {
         Ok(Some(next))
     }
 
-    fn blank(k: u64) -> Cycle<NX, NU> {
+    pub(super) fn blank(k: u64) -> Cycle<NX, NU> {
         Cycle {
             k,
             kind: Kind::Apply,
@@ -380,7 +370,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sync<'_, NX, NU, S> {
     }
 
     /// The next cycle follows `plan` (its first control, maybe the optimised one).
-    fn follow(
+    pub(super) fn follow(
         &mut self,
         c: &Cycle<NX, NU>,
         plan: Plan<NX, NU>,
@@ -404,166 +394,5 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sync<'_, NX, NU, S> {
         };
         self.pi_star = Some(plan);
         next
-    }
-}
-
-impl SystemVisitor for Job {
-    type Output = Result<Exit>;
-    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) -> Result<Exit> {
-        let ctx = &self.ctx;
-        let scenario = &ctx.scenario;
-        let f = &scenario.file;
-        let observations = ctx.bus.inbox::<Observation>(&names::OBSERVATION)?;
-        let plan_sets = ctx.bus.slice_inbox::<PlanSetHeader, PlanEntry>(&names::PLAN_SET)?;
-        let cand_in = ctx.bus.slice_inbox::<CandidateHeader, Candidate>(&names::CANDIDATES)?;
-        let health = ctx.bus.inbox::<Health>(&names::HEALTH)?;
-        let mut sync = Sync {
-            ctx,
-            scenario,
-            problem: Problem::from_scene(system, scene),
-            command: ctx.bus.outbox(&names::COMMAND)?,
-            target: ctx.bus.slice_outbox(&names::TARGET, f.limits.max_children)?,
-            record: ctx.bus.outbox(&names::CYCLE_RECORD)?,
-            summary: ctx.bus.outbox(&names::SUMMARY)?,
-            up: BTreeMap::new(),
-            pi_star: None,
-            observed: scene.start_state::<NX>(),
-            totals: Totals::default(),
-            run_start_ns: monotonic_ns(),
-            offline_attempts: 0,
-            finished: false,
-            command_sent_ns: 0,
-            pool: rayon::ThreadPoolBuilder::new()
-                .num_threads(1)
-                .use_current_thread()
-                .build()
-                .map_err(|e| crate::error::other(format!("thread pool: {e}")))?,
-        };
-        let waitset = service::waitset()?;
-        let _g = [
-            waitset.attach_notification(observations.listener()),
-            waitset.attach_notification(plan_sets.listener()),
-            waitset.attach_notification(cand_in.listener()),
-            waitset.attach_notification(health.listener()),
-            waitset.attach_notification(ctx.control_listener()),
-        ];
-        ctx.heartbeat(0);
-        let needed = [Module::Bridge, Module::Executor, Module::Replanner, Module::Optimiser];
-        let mut cycle: Option<Cycle<NX, NU>> = None;
-        let run_id = ctx.bus.run_id;
-        loop {
-            // Realtime: wake at the cycle's due time, then at the end of the bridge's grace.
-            let now = monotonic_ns();
-            let timeout = match &cycle {
-                Some(c) if c.due_ns > now => Duration::from_nanos(c.due_ns - now),
-                Some(c) if c.due_ns > 0 && c.obs.is_none() => Duration::from_nanos(
-                    (c.due_ns + sync.wall_ns(f.dt).max(500_000_000)).saturating_sub(now).max(1_000_000),
-                ),
-                _ => service::HEARTBEAT_PERIOD,
-            };
-            if let Some(exit) = service::sleep(&waitset, timeout)? {
-                return Ok(exit);
-            }
-            if ctx.stop_requested() {
-                return Ok(Exit::Stopped);
-            }
-            health.take_events();
-            while let Some(h) = health.receive()? {
-                if h.header.check(run_id).is_err() {
-                    continue;
-                }
-                let up = h.state == HEALTH_UP;
-                let was = sync.up.insert(h.module, up).unwrap_or(false);
-                if was != up {
-                    tracing::info!(module = ?Module::from_u32(h.module), up, "health");
-                }
-                if let Some(c) = cycle.as_mut() {
-                    if !up && h.module == Module::Optimiser as u32 {
-                        c.expect_optimiser = false;
-                    }
-                    if !up && h.module == Module::Replanner as u32 && c.kind == Kind::Apply {
-                        c.expect_replanner = false;
-                    }
-                    // A restart plan asked of a replanner that died: ask its successor.
-                    if up && !was && h.module == Module::Replanner as u32 && c.kind != Kind::Apply && c.plans.is_none()
-                    {
-                        let again = Cycle { plans: None, ..c.clone() };
-                        *c = sync.begin(again)?;
-                    }
-                }
-            }
-            observations.take_events();
-            while let Some(o) = observations.receive()? {
-                let now = monotonic_ns();
-                if o.header.check(run_id).is_err() {
-                    continue;
-                }
-                ctx.report_hop(o.header.cycle, HOP_OBSERVATION, o.header.stamp_ns, now);
-                if let Some(c) = cycle.as_mut().filter(|c| c.k == o.header.cycle) {
-                    c.obs = Some(o);
-                    c.last_input_ns = c.last_input_ns.max(now);
-                }
-            }
-            plan_sets.take_events();
-            while let Some(sample) = plan_sets.receive()? {
-                let now = monotonic_ns();
-                let h = *sample.user_header();
-                if h.header.check(run_id).is_err() {
-                    continue;
-                }
-                ctx.report_hop(h.header.cycle, HOP_PLAN_SET, h.header.stamp_ns, now);
-                if let Some(c) = cycle.as_mut().filter(|c| c.k == h.header.cycle) {
-                    c.plans = Some((h, plans::decode::<NX, NU>(h.plans, sample.payload())));
-                    c.last_input_ns = c.last_input_ns.max(now);
-                }
-            }
-            cand_in.take_events();
-            while let Some(sample) = cand_in.receive()? {
-                let now = monotonic_ns();
-                let h = *sample.user_header();
-                if h.header.check(run_id).is_err() {
-                    continue;
-                }
-                ctx.report_hop(h.header.cycle, HOP_CANDIDATES, h.header.stamp_ns, now);
-                if let Some(c) = cycle.as_mut().filter(|c| c.k == h.header.cycle) {
-                    // An empty batch is an answer too: nothing to choose from.
-                    if h.samples == 0 {
-                        c.expect_optimiser = false;
-                    } else {
-                        c.candidates = Some((h, candidates_of::<NX, NU>(&h, sample.payload())));
-                    }
-                    c.last_input_ns = c.last_input_ns.max(now);
-                }
-            }
-            if !sync.finished {
-                match cycle.take() {
-                    None => {
-                        if needed.iter().all(|m| sync.is_up(*m)) {
-                            tracing::info!("every module is up: offline phase");
-                            sync.run_start_ns = monotonic_ns();
-                            let offline = Cycle {
-                                kind: Kind::Offline,
-                                expected: scene.start_state::<NX>(),
-                                ..Sync::<NX, NU, S>::blank(0)
-                            };
-                            cycle = Some(sync.begin(offline)?);
-                        }
-                    }
-                    Some(c) if sync.ready(&c) => cycle = sync.conclude(c)?,
-                    Some(c) => {
-                        // Realtime: the plant must answer within its interval and a grace.
-                        if sync.realtime() && c.kind != Kind::Offline && c.obs.is_none() && c.due_ns > 0 {
-                            let grace = sync.wall_ns(f.dt).max(500_000_000);
-                            if monotonic_ns() > c.due_ns + grace {
-                                sync.finish(&c, OUTCOME_BRIDGE_FAULT, "no observation from the bridge")?;
-                                continue;
-                            }
-                        }
-                        cycle = Some(c);
-                    }
-                }
-            }
-            ctx.heartbeat(cycle.as_ref().map(|c| c.k).unwrap_or(0));
-        }
     }
 }

@@ -1,0 +1,186 @@
+//! The synchroniser: the cycle barrier and the decision. It runs the offline phase, then
+//! every cycle publishes the command and the target, waits for the observation, the plan
+//! set and the candidates (lockstep: until every live module reported; realtime: until
+//! the observation, whoever is late gets a fallback), decides, and records the cycle.
+mod cycle;
+
+use crate::error::Result;
+use crate::plans;
+use crate::service::{self, Ctx, Exit};
+use aura_bus::*;
+use aura_model::{Scene, System, SystemVisitor};
+use aura_planning::Problem;
+use cycle::{candidates_of, Cycle, Kind, Sync, Totals};
+use std::collections::BTreeMap;
+use std::time::Duration;
+
+/// The synchroniser process's body.
+pub fn run(ctx: Ctx) -> Result<Exit> {
+    let scene = ctx.scenario.scene.clone();
+    scene.visit(Job { ctx })
+}
+
+struct Job {
+    ctx: Ctx,
+}
+
+impl SystemVisitor for Job {
+    type Output = Result<Exit>;
+    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) -> Result<Exit> {
+        let ctx = &self.ctx;
+        let scenario = &ctx.scenario;
+        let f = &scenario.file;
+        let observations = ctx.bus.inbox::<Observation>(&names::OBSERVATION)?;
+        let plan_sets = ctx.bus.slice_inbox::<PlanSetHeader, PlanEntry>(&names::PLAN_SET)?;
+        let cand_in = ctx.bus.slice_inbox::<CandidateHeader, Candidate>(&names::CANDIDATES)?;
+        let health = ctx.bus.inbox::<Health>(&names::HEALTH)?;
+        let mut sync = Sync {
+            ctx,
+            scenario,
+            problem: Problem::from_scene(system, scene),
+            command: ctx.bus.outbox(&names::COMMAND)?,
+            target: ctx.bus.slice_outbox(&names::TARGET, f.limits.max_children)?,
+            record: ctx.bus.outbox(&names::CYCLE_RECORD)?,
+            summary: ctx.bus.outbox(&names::SUMMARY)?,
+            up: BTreeMap::new(),
+            pi_star: None,
+            observed: scene.start_state::<NX>(),
+            totals: Totals::default(),
+            run_start_ns: monotonic_ns(),
+            offline_attempts: 0,
+            finished: false,
+            command_sent_ns: 0,
+            pool: rayon::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .use_current_thread()
+                .build()
+                .map_err(|e| crate::error::other(format!("thread pool: {e}")))?,
+        };
+        let waitset = service::waitset()?;
+        let _g = [
+            waitset.attach_notification(observations.listener()),
+            waitset.attach_notification(plan_sets.listener()),
+            waitset.attach_notification(cand_in.listener()),
+            waitset.attach_notification(health.listener()),
+            waitset.attach_notification(ctx.control_listener()),
+        ];
+        ctx.heartbeat(0);
+        let needed = [Module::Bridge, Module::Executor, Module::Replanner, Module::Optimiser];
+        let mut cycle: Option<Cycle<NX, NU>> = None;
+        let run_id = ctx.bus.run_id;
+        loop {
+            // Realtime: wake at the cycle's due time, then at the end of the bridge's grace.
+            let now = monotonic_ns();
+            let timeout = match &cycle {
+                Some(c) if c.due_ns > now => Duration::from_nanos(c.due_ns - now),
+                Some(c) if c.due_ns > 0 && c.obs.is_none() => Duration::from_nanos(
+                    (c.due_ns + sync.wall_ns(f.dt).max(500_000_000)).saturating_sub(now).max(1_000_000),
+                ),
+                _ => service::HEARTBEAT_PERIOD,
+            };
+            if let Some(exit) = service::sleep(&waitset, timeout)? {
+                return Ok(exit);
+            }
+            if ctx.stop_requested() {
+                return Ok(Exit::Stopped);
+            }
+            health.take_events();
+            while let Some(h) = health.receive()? {
+                if h.header.check(run_id).is_err() {
+                    continue;
+                }
+                let up = h.state == HEALTH_UP;
+                let was = sync.up.insert(h.module, up).unwrap_or(false);
+                if was != up {
+                    tracing::info!(module = ?Module::from_u32(h.module), up, "health");
+                }
+                if let Some(c) = cycle.as_mut() {
+                    if !up && h.module == Module::Optimiser as u32 {
+                        c.expect_optimiser = false;
+                    }
+                    if !up && h.module == Module::Replanner as u32 && c.kind == Kind::Apply {
+                        c.expect_replanner = false;
+                    }
+                    // A restart plan asked of a replanner that died: ask its successor.
+                    if up && !was && h.module == Module::Replanner as u32 && c.kind != Kind::Apply && c.plans.is_none()
+                    {
+                        let again = Cycle { plans: None, ..c.clone() };
+                        *c = sync.begin(again)?;
+                    }
+                }
+            }
+            observations.take_events();
+            while let Some(o) = observations.receive()? {
+                let now = monotonic_ns();
+                if o.header.check(run_id).is_err() {
+                    continue;
+                }
+                ctx.report_hop(o.header.cycle, HOP_OBSERVATION, o.header.stamp_ns, now);
+                if let Some(c) = cycle.as_mut().filter(|c| c.k == o.header.cycle) {
+                    c.obs = Some(o);
+                    c.last_input_ns = c.last_input_ns.max(now);
+                }
+            }
+            plan_sets.take_events();
+            while let Some(sample) = plan_sets.receive()? {
+                let now = monotonic_ns();
+                let h = *sample.user_header();
+                if h.header.check(run_id).is_err() {
+                    continue;
+                }
+                ctx.report_hop(h.header.cycle, HOP_PLAN_SET, h.header.stamp_ns, now);
+                if let Some(c) = cycle.as_mut().filter(|c| c.k == h.header.cycle) {
+                    c.plans = Some((h, plans::decode::<NX, NU>(h.plans, sample.payload())));
+                    c.last_input_ns = c.last_input_ns.max(now);
+                }
+            }
+            cand_in.take_events();
+            while let Some(sample) = cand_in.receive()? {
+                let now = monotonic_ns();
+                let h = *sample.user_header();
+                if h.header.check(run_id).is_err() {
+                    continue;
+                }
+                ctx.report_hop(h.header.cycle, HOP_CANDIDATES, h.header.stamp_ns, now);
+                if let Some(c) = cycle.as_mut().filter(|c| c.k == h.header.cycle) {
+                    // An empty batch is an answer too: nothing to choose from.
+                    if h.samples == 0 {
+                        c.expect_optimiser = false;
+                    } else {
+                        c.candidates = Some((h, candidates_of::<NX, NU>(&h, sample.payload())));
+                    }
+                    c.last_input_ns = c.last_input_ns.max(now);
+                }
+            }
+            if !sync.finished {
+                match cycle.take() {
+                    None => {
+                        if needed.iter().all(|m| sync.is_up(*m)) {
+                            tracing::info!("every module is up: offline phase");
+                            sync.run_start_ns = monotonic_ns();
+                            let offline = Cycle {
+                                kind: Kind::Offline,
+                                expected: scene.start_state::<NX>(),
+                                ..Sync::<NX, NU, S>::blank(0)
+                            };
+                            cycle = Some(sync.begin(offline)?);
+                        }
+                    }
+                    Some(c) if sync.ready(&c) => cycle = sync.conclude(c)?,
+                    Some(c) => {
+                        // Realtime: the plant must answer within its interval and a grace.
+                        if sync.realtime() && c.kind != Kind::Offline && c.obs.is_none() && c.due_ns > 0 {
+                            let grace = sync.wall_ns(f.dt).max(500_000_000);
+                            if monotonic_ns() > c.due_ns + grace {
+                                sync.finish(&c, OUTCOME_BRIDGE_FAULT, "no observation from the bridge")?;
+                                continue;
+                            }
+                        }
+                        cycle = Some(c);
+                    }
+                }
+            }
+            ctx.heartbeat(cycle.as_ref().map(|c| c.k).unwrap_or(0));
+        }
+    }
+}
