@@ -34,3 +34,45 @@ fn a_killed_replanner_is_restarted_and_the_run_reaches_the_goal() {
 fn a_killed_optimiser_is_restarted_and_the_run_reaches_the_goal() {
     kill_mid_run("optimiser");
 }
+
+#[test]
+fn a_service_that_keeps_crashing_ends_the_run_once_its_restarts_are_spent() {
+    let tmp = Scratch::new("limit");
+    let scenario = scenario(
+        "car_two_routes.toml",
+        &[("iterations = 300", "iterations = 20000"), ("max_cycles =", "max_cycles = 100000")],
+        &tmp.0,
+    );
+    {
+        use std::io::Write;
+        let mut f = std::fs::OpenOptions::new().append(true).open(&scenario).unwrap();
+        writeln!(
+            f,
+            "\n[supervision]\nmax_restarts = 1\nbackoff_ms = 50\nhealth_timeout_s = 60.0\nstop_timeout_s = 1.0"
+        )
+        .unwrap();
+    }
+    let mut run = Run::start(&scenario, &tmp.0.join("run"));
+    run.wait_for_log("replanner", "cycle=2}", Duration::from_secs(60));
+    let first = run.pid_of("replanner").unwrap();
+    kill(Pid::from_raw(first as i32), Signal::SIGKILL).unwrap();
+    // The successor is started after the back-off; kill it too.
+    let until = std::time::Instant::now() + Duration::from_secs(30);
+    let second = loop {
+        match run.pid_of("replanner") {
+            Some(p) if p != first => break p,
+            _ => {
+                assert!(std::time::Instant::now() < until, "no restart: {}", run.stderr());
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        }
+    };
+    kill(Pid::from_raw(second as i32), Signal::SIGKILL).unwrap();
+    let status = run.wait(Duration::from_secs(60));
+    assert_eq!(status.code(), Some(4), "{}", run.stderr());
+    assert!(run.stderr().contains("replanner exited"), "{}", run.stderr());
+    for (module, pid, _, _) in run.processes() {
+        assert!(!alive(pid), "{module} ({pid}) still running");
+    }
+    assert!(shm_files(&run.prefix().unwrap()).is_empty());
+}
