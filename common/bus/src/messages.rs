@@ -400,6 +400,36 @@ mod tests {
         assert_eq!(names, ["AuraCommand", "AuraPlantState", "AuraActuation", "AuraObservation"]);
     }
 
+    /// Field offsets of what a bridge in another language mirrors (ctypes, C): a change here
+    /// must bump BUS_VERSION and the mirror.
+    #[test]
+    fn bridge_facing_offsets_are_pinned() {
+        use std::mem::offset_of;
+        assert_eq!(
+            [
+                offset_of!(Header, version),
+                offset_of!(Header, sender),
+                offset_of!(Header, run_id),
+                offset_of!(Header, cycle),
+                offset_of!(Header, stamp_ns)
+            ],
+            [0, 4, 8, 16, 24]
+        );
+        assert_eq!([offset_of!(crate::Vector, dim), offset_of!(crate::Vector, v)], [0, 8]);
+        assert_eq!(
+            [
+                offset_of!(Actuation, mode),
+                offset_of!(Actuation, control),
+                offset_of!(Actuation, duration_s),
+                offset_of!(Actuation, end_ns)
+            ],
+            [32, 40, 112, 120]
+        );
+        assert_eq!(offset_of!(PlantState, state), 32);
+        assert_eq!([offset_of!(Heartbeat, pid), std::mem::size_of::<Heartbeat>()], [32, 40]);
+        assert_eq!([offset_of!(RunControl, kind), std::mem::size_of::<RunControl>()], [32, 40]);
+    }
+
     /// Sizes a mirror must reproduce (no hidden padding).
     #[test]
     fn layouts_have_no_hidden_padding() {
