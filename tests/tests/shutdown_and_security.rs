@@ -83,3 +83,18 @@ fn sigterm_to_the_supervisor_ends_every_child_and_leaves_no_shared_memory() {
     assert!(shm_files(&prefix).is_empty(), "{:?}", shm_files(&prefix));
     assert!(run.file("summary.json").contains("\"reached_goal\": false"));
 }
+
+#[test]
+fn a_supervisor_killed_outright_leaves_no_child_running() {
+    let tmp = Scratch::new("sigkill");
+    let mut run = long_run(&tmp);
+    let pids: Vec<u32> = run.processes().iter().map(|p| p.1).collect();
+    kill(Pid::from_raw(run.pid() as i32), Signal::SIGKILL).unwrap();
+    run.wait(Duration::from_secs(10));
+    // Each child gets SIGTERM from the kernel (parent-death signal) and stops by itself.
+    let until = std::time::Instant::now() + Duration::from_secs(30);
+    while pids.iter().any(|&p| alive(p)) {
+        assert!(std::time::Instant::now() < until, "children outlived their supervisor");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}

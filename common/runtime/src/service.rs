@@ -9,6 +9,9 @@ use aura_bus::{names, Bus, Group, Heartbeat, Inbox, Module, Outbox, Report, RunC
 use std::path::PathBuf;
 use std::time::Duration;
 
+/// The environment variable in which the supervisor passes its pid to its children.
+pub const SUPERVISOR_PID_ENV: &str = "AURA_SUPERVISOR_PID";
+
 /// The nice value the replanner and the optimiser give themselves.
 pub const WORKER_NICE: i32 = 10;
 
@@ -177,6 +180,17 @@ pub fn waitset() -> Result<WaitSet<ipc::Service>> {
 /// Runs a module's `main`: tracing, arguments, then `body`; the process exit code.
 pub fn main_of(module: Module, body: fn(Ctx) -> Result<Exit>) -> std::process::ExitCode {
     crate::telemetry::init();
+    // A supervisor that dies without stopping us (SIGKILL) must not leave us running: the
+    // kernel sends SIGTERM, which ends the loop cleanly. If it died before this line, our
+    // parent is already someone else: stop at once.
+    if let Err(e) = nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM) {
+        tracing::warn!("cannot ask for the parent-death signal: {e}");
+    }
+    let supervisor = std::env::var(SUPERVISOR_PID_ENV).ok().and_then(|p| p.parse::<i32>().ok());
+    if supervisor.is_some_and(|p| p != nix::unistd::getppid().as_raw()) {
+        eprintln!("aura-{}: no supervisor (parent exited)", module.name());
+        return std::process::ExitCode::FAILURE;
+    }
     if matches!(module, Module::Replanner | Module::Optimiser) {
         // The anytime workers use every cycle's budget; the latency path (bridge, executor,
         // synchroniser) must be able to preempt them at once. Before any thread exists, so

@@ -57,6 +57,7 @@ impl Supervised {
             // Its own process group: a terminal's Ctrl-C reaches the supervisor only, which
             // then stops the children in order.
             .process_group(0);
+        cmd.env(crate::service::SUPERVISOR_PID_ENV, std::process::id().to_string());
         if std::env::var_os("RAYON_NUM_THREADS").is_none() {
             // Five processes share the cores: one worker thread each unless told otherwise.
             cmd.env("RAYON_NUM_THREADS", "1");
