@@ -72,16 +72,19 @@ pub fn run(a: OptimiserBenchArgs) -> Result<ExitCode> {
     let load_before = load_average();
     // Warm up every pool and size, then interleave the repetitions so that load from other
     // processes spreads over all configurations alike.
-    let mut raw: Vec<(usize, usize, usize, f64)> = Vec::new();
+    // (b, threads, repetition, wall seconds, CPU seconds of the whole process)
+    let mut raw: Vec<(usize, usize, usize, f64, f64)> = Vec::new();
     for rep in 0..a.repetitions + 2 {
         for (b, opt) in &optimisers {
             for (n, pool) in &pools {
+                let cpu0 = process_cpu_ns();
                 let t0 = Instant::now();
                 let c = pool.install(|| opt.optimise(&predicted, &[child], rep as u64, None))?;
                 let dt = t0.elapsed().as_secs_f64();
+                let cpu = (process_cpu_ns() - cpu0) as f64 * 1e-9;
                 std::hint::black_box(&c);
                 if rep >= 2 {
-                    raw.push((*b, *n, rep - 2, dt));
+                    raw.push((*b, *n, rep - 2, dt, cpu));
                 }
             }
         }
@@ -90,9 +93,19 @@ pub fn run(a: OptimiserBenchArgs) -> Result<ExitCode> {
     let mut table = Vec::new();
     for (b, _) in &optimisers {
         for (n, _) in &pools {
-            let mut t: Vec<f64> = raw.iter().filter(|r| r.0 == *b && r.1 == *n).map(|r| r.3).collect();
+            let cell = || raw.iter().filter(|r| r.0 == *b && r.1 == *n);
+            let mut t: Vec<f64> = cell().map(|r| r.3).collect();
+            let mut cpu: Vec<f64> = cell().map(|r| r.4).collect();
             t.sort_by(f64::total_cmp);
-            table.push((*b, *n, t[t.len() / 2] * 1e3, t[0] * 1e3, t[t.len() - 1] * 1e3));
+            cpu.sort_by(f64::total_cmp);
+            table.push(Cell {
+                b: *b,
+                threads: *n,
+                median_ms: t[t.len() / 2] * 1e3,
+                min_ms: t[0] * 1e3,
+                max_ms: t[t.len() - 1] * 1e3,
+                cpu_ms: cpu[cpu.len() / 2] * 1e3,
+            });
         }
     }
     std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create {}", a.out.display()))?;
@@ -100,15 +113,19 @@ pub fn run(a: OptimiserBenchArgs) -> Result<ExitCode> {
         let p = a.out.join(name);
         std::fs::write(&p, text).with_context(|| format!("cannot write {}", p.display()))
     };
-    let mut csv = String::from("b,threads,repetition,seconds\n");
-    for (b, n, r, s) in &raw {
-        let _ = writeln!(csv, "{b},{n},{r},{s:.9}");
+    let mut csv = String::from("b,threads,repetition,seconds,cpu_seconds\n");
+    for (b, n, r, s, c) in &raw {
+        let _ = writeln!(csv, "{b},{n},{r},{s:.9},{c:.9}");
     }
     write("optimiser_raw.csv", &csv)?;
-    let mut csv = String::from("b,threads,median_ms,min_ms,max_ms,row_steps_per_second\n");
-    for (b, n, med, lo, hi) in &table {
-        let rate = (*b * a.iterations) as f64 / (med / 1e3);
-        let _ = writeln!(csv, "{b},{n},{med:.4},{lo:.4},{hi:.4},{rate:.0}");
+    let mut csv = String::from("b,threads,median_ms,min_ms,max_ms,cpu_median_ms,row_steps_per_second\n");
+    for c in &table {
+        let rate = (c.b * a.iterations) as f64 / (c.median_ms / 1e3);
+        let _ = writeln!(
+            csv,
+            "{},{},{:.4},{:.4},{:.4},{:.4},{rate:.0}",
+            c.b, c.threads, c.median_ms, c.min_ms, c.max_ms, c.cpu_ms
+        );
     }
     write("optimiser.csv", &csv)?;
     let md = markdown(&a, &table, &load_before);
@@ -121,7 +138,7 @@ pub fn run(a: OptimiserBenchArgs) -> Result<ExitCode> {
     .log_log()
     .with_reference(GOAL_MS, "goal: b = 5000 in 10 ms");
     for (n, _) in &pools {
-        let pts = table.iter().filter(|r| r.1 == *n).map(|r| (r.0 as f64, r.2)).collect();
+        let pts = table.iter().filter(|c| c.threads == *n).map(|c| (c.b as f64, c.median_ms)).collect();
         chart = chart.with_series(Series::new(format!("{n} thread{}", if *n == 1 { "" } else { "s" }), pts));
     }
     write("optimiser.svg", &chart.to_svg(760.0, 440.0))?;
@@ -130,13 +147,37 @@ pub fn run(a: OptimiserBenchArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// One (b, threads) cell of the benchmark.
+#[derive(Debug, Clone, Copy)]
+struct Cell {
+    b: usize,
+    threads: usize,
+    median_ms: f64,
+    min_ms: f64,
+    max_ms: f64,
+    /// Median CPU time the process used per call (all threads): unlike wall time it does
+    /// not grow when other processes take the cores.
+    cpu_ms: f64,
+}
+
 /// The table with the machine and the command, as committed evidence.
-fn markdown(a: &OptimiserBenchArgs, table: &[(usize, usize, f64, f64, f64)], load_before: &str) -> String {
-    let mut m =
-        String::from("| b | threads | median (ms) | min (ms) | max (ms) | row-steps/s |\n|---|---|---|---|---|---|\n");
-    for (b, n, med, lo, hi) in table {
-        let rate = (*b * a.iterations) as f64 / (med / 1e3);
-        let _ = writeln!(m, "| {b} | {n} | {med:.2} | {lo:.2} | {hi:.2} | {:.1} M |", rate / 1e6);
+fn markdown(a: &OptimiserBenchArgs, table: &[Cell], load_before: &str) -> String {
+    let mut m = String::from(
+        "| b | threads | median (ms) | min (ms) | max (ms) | CPU per call (ms) | row-steps/s |\n|---|---|---|---|---|---|---|\n",
+    );
+    for c in table {
+        let rate = (c.b * a.iterations) as f64 / (c.median_ms / 1e3);
+        let _ = writeln!(
+            m,
+            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} M |",
+            c.b,
+            c.threads,
+            c.median_ms,
+            c.min_ms,
+            c.max_ms,
+            c.cpu_ms,
+            rate / 1e6
+        );
     }
     let _ = writeln!(
         m,
@@ -145,7 +186,7 @@ fn markdown(a: &OptimiserBenchArgs, table: &[(usize, usize, f64, f64, f64)], loa
         std::thread::available_parallelism().map_or(0, |n| n.get()),
         load_average()
     );
-    if let Some(best) = table.iter().filter(|r| r.0 == 5000).map(|r| r.2).min_by(f64::total_cmp) {
+    if let Some(best) = table.iter().filter(|c| c.b == 5000).map(|c| c.median_ms).min_by(f64::total_cmp) {
         let verdict = if best <= GOAL_MS { "met" } else { "missed" };
         let _ = writeln!(m, "Goal b = 5000 within {GOAL_MS} ms: {verdict} (best median {best:.2} ms).");
     }
@@ -156,6 +197,16 @@ fn markdown(a: &OptimiserBenchArgs, table: &[(usize, usize, f64, f64, f64)], loa
         a.repetitions
     );
     m
+}
+
+/// CPU time used so far by every thread of this process (ns), from the scheduler's
+/// per-thread statistics.
+fn process_cpu_ns() -> u64 {
+    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else { return 0 };
+    tasks
+        .filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("schedstat")).ok())
+        .filter_map(|s| s.split_whitespace().next()?.parse::<u64>().ok())
+        .sum()
 }
 
 /// The 1, 5 and 15 minute load averages, as the kernel reports them.
