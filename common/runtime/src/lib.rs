@@ -6,13 +6,16 @@
 //! - [`bridge`], [`executor`], [`replanner`], [`optimiser`], [`synchroniser`]: the module
 //!   processes' bodies;
 //! - [`supervisor`]: starts, watches, restarts, stops and records a running group;
-//! - [`service`]: what every module shares (arguments, heartbeats, reports, waiting).
+//! - [`service`]: what every module shares (arguments, heartbeats, reports, waiting);
+//! - [`inprocess`]: the same modules composed in one process (lockstep, no bus), with the
+//!   multi-process system's trajectory for the same seeds.
 
 pub mod bridge;
 pub mod convert;
 pub mod decide;
 pub mod error;
 pub mod executor;
+pub mod inprocess;
 pub mod loss;
 pub mod optimiser;
 pub mod plans;

@@ -6,7 +6,7 @@ use crate::convert::{from_bus, to_bus};
 use crate::error::{other, Result};
 use crate::loss::SceneLoss;
 use crate::replanner::instant_of;
-use crate::scenario::ClockMode;
+use crate::scenario::{ClockMode, Scenario};
 use crate::service::{self, Ctx, Exit};
 use aura_bus::*;
 use aura_model::{Scene, System, SystemSpec, SystemVisitor};
@@ -36,20 +36,81 @@ pub fn scene_loss<const NX: usize, const NU: usize, S: System<NX, NU>>(system: &
     SceneLoss::for_system(system, w)
 }
 
-impl SystemVisitor for Job {
-    type Output = Result<Exit>;
-    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) -> Result<Exit> {
-        let ctx = self.ctx;
-        let f = &ctx.scenario.file;
+/// The optimiser's work without any bus: one target in, one candidate batch out.
+#[derive(Debug)]
+pub struct OptimiserCore<const NX: usize, const NU: usize, S: System<NX, NU>> {
+    optimiser: RecoveryOptimiser<NX, NU, S, SceneLoss>,
+    seed: u64,
+    realtime: bool,
+}
+
+/// A candidate batch as it goes on the bus.
+#[derive(Debug, Clone, Default)]
+pub struct CandidateAnswer {
+    pub samples: u32,
+    pub steps: u64,
+    pub records: Vec<Candidate>,
+}
+
+impl<const NX: usize, const NU: usize, S: System<NX, NU>> OptimiserCore<NX, NU, S> {
+    pub fn new(system: &S, scenario: &Scenario) -> Result<Self> {
+        let f = &scenario.file;
         let settings = OptimiserSettings {
             samples: f.optimise.samples,
-            sigma: ctx.scenario.noise_sigma(),
+            sigma: scenario.noise_sigma(),
             iterations: f.optimise.steps,
             adam: AdamSettings { learning_rate: f.optimise.learning_rate, ..AdamSettings::default() },
             control_duration: f.dt,
         };
-        let optimiser = RecoveryOptimiser::new(system.clone(), scene_loss(system, scene), settings)
+        let optimiser = RecoveryOptimiser::new(system.clone(), scene_loss(system, &scenario.scene), settings)
             .map_err(|e| other(format!("optimiser settings: {e}")))?;
+        Ok(OptimiserCore { optimiser, seed: f.seed, realtime: f.clock == ClockMode::Realtime })
+    }
+
+    /// Candidates for a re-root target with children; an empty batch otherwise.
+    pub fn answer(&self, t: &TargetHeader, children: &[Child<NX, NU>]) -> CandidateAnswer {
+        let mut out = CandidateAnswer::default();
+        if t.kind != TARGET_REROOT || children.is_empty() {
+            return out;
+        }
+        let deadline = (self.realtime && t.deadline_ns > 0).then(|| instant_of(t.deadline_ns));
+        let predicted = from_bus::<NX>(&t.predicted);
+        match self.optimiser.optimise(&predicted, children, sample_seed(self.seed, t.header.cycle), deadline) {
+            Ok(c) => {
+                out.samples = c.samples.len() as u32;
+                out.steps = c.iterations as u64;
+                for (row, u) in c.controls.iter().enumerate() {
+                    let (s, j) = (row / c.children, row % c.children);
+                    out.records.push(Candidate {
+                        sample: s as u32,
+                        child: j as u32,
+                        start: to_bus(&c.samples[s]),
+                        control: to_bus(u),
+                        end_error: c.errors[row],
+                    });
+                }
+            }
+            Err(e) => tracing::warn!("no candidates this cycle: {e}"),
+        }
+        out
+    }
+}
+
+/// The children a target carries.
+pub fn children_of<const NX: usize, const NU: usize>(t: &TargetHeader, edges: &[Edge]) -> Vec<Child<NX, NU>> {
+    edges
+        .iter()
+        .take(t.children as usize)
+        .map(|e| Child { state: from_bus::<NX>(&e.state), control: from_bus::<NU>(&e.control) })
+        .collect()
+}
+
+impl SystemVisitor for Job {
+    type Output = Result<Exit>;
+    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, _scene: &Scene) -> Result<Exit> {
+        let ctx = self.ctx;
+        let f = &ctx.scenario.file;
+        let core = OptimiserCore::<NX, NU, S>::new(system, &ctx.scenario)?;
         let targets = ctx.bus.slice_inbox::<TargetHeader, Edge>(&names::TARGET)?;
         let out = ctx.bus.slice_outbox::<CandidateHeader, Candidate>(
             &names::CANDIDATES,
@@ -70,12 +131,7 @@ impl SystemVisitor for Job {
             while let Some(sample) = targets.receive()? {
                 let received = monotonic_ns();
                 let t = *sample.user_header();
-                let children: Vec<Child<NX, NU>> = sample
-                    .payload()
-                    .iter()
-                    .take(t.children as usize)
-                    .map(|e| Child { state: from_bus::<NX>(&e.state), control: from_bus::<NU>(&e.control) })
-                    .collect();
+                let children = children_of::<NX, NU>(&t, sample.payload());
                 drop(sample);
                 if t.header.check(ctx.bus.run_id).is_err() || t.kind == TARGET_FINISH {
                     continue;
@@ -84,49 +140,26 @@ impl SystemVisitor for Job {
                 let _span = tracing::info_span!("cycle", module = "optimiser", cycle).entered();
                 ctx.report_hop(cycle, HOP_TARGET, t.header.stamp_ns, received);
                 let start = monotonic_ns();
-                let mut header = CandidateHeader {
+                let a = core.answer(&t, &children);
+                let header = CandidateHeader {
                     header: ctx.bus.header(cycle),
-                    samples: 0,
+                    samples: a.samples,
                     children: children.len() as u32,
-                    steps: 0,
+                    steps: a.steps,
                     target_received_ns: received,
                     work_start_ns: start,
                 };
-                let mut records = Vec::new();
-                if t.kind == TARGET_REROOT && !children.is_empty() {
-                    let deadline = match f.clock {
-                        ClockMode::Realtime if t.deadline_ns > 0 => Some(instant_of(t.deadline_ns)),
-                        _ => None,
-                    };
-                    let predicted = from_bus::<NX>(&t.predicted);
-                    match optimiser.optimise(&predicted, &children, sample_seed(f.seed, cycle), deadline) {
-                        Ok(c) => {
-                            header.samples = c.samples.len() as u32;
-                            header.steps = c.iterations as u64;
-                            for (row, u) in c.controls.iter().enumerate() {
-                                let (s, j) = (row / c.children, row % c.children);
-                                records.push(Candidate {
-                                    sample: s as u32,
-                                    child: j as u32,
-                                    start: to_bus(&c.samples[s]),
-                                    control: to_bus(u),
-                                    end_error: c.errors[row],
-                                });
-                            }
-                        }
-                        Err(e) => tracing::warn!("no candidates this cycle: {e}"),
-                    }
-                }
-                header.header = ctx.bus.header(cycle);
-                out.send(header, &records)?;
-                let end = monotonic_ns();
-                ctx.report_span(cycle, WHAT_WORK, start, end, f.optimise.steps as u64, UNIT_ITERATIONS, header.steps);
-                tracing::debug!(
-                    samples = header.samples,
-                    children = header.children,
-                    steps = header.steps,
-                    "candidates sent"
+                out.send(header, &a.records)?;
+                ctx.report_span(
+                    cycle,
+                    WHAT_WORK,
+                    start,
+                    monotonic_ns(),
+                    f.optimise.steps as u64,
+                    UNIT_ITERATIONS,
+                    a.steps,
                 );
+                tracing::debug!(samples = a.samples, children = children.len(), steps = a.steps, "candidates sent");
             }
             ctx.heartbeat(0);
         }

@@ -79,13 +79,127 @@ fn budget(scenario: &Scenario, iterations: u64, deadline_ns: u64, seconds: f64) 
     }
 }
 
+/// The replanner's work without any bus: one target in, one plan set out.
+pub struct ReplannerCore<const NX: usize, const NU: usize, S: System<NX, NU>> {
+    pub planner: Box<dyn AnytimePlanner<NX, NU, S>>,
+    scenario: Scenario,
+    /// A fresh process has no tree: its first re-root target cannot be honoured.
+    has_tree: bool,
+}
+
+impl<const NX: usize, const NU: usize, S: System<NX, NU>> std::fmt::Debug for ReplannerCore<NX, NU, S> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ReplannerCore").field("has_tree", &self.has_tree).finish_non_exhaustive()
+    }
+}
+
+/// A plan set as it goes on the bus (header without its bus header, records).
+#[derive(Debug, Clone)]
+pub struct PlanAnswer {
+    pub plans: u32,
+    pub fresh: u32,
+    pub root: Vector,
+    pub iterations: u64,
+    pub tree_nodes: u64,
+    pub entries: Vec<PlanEntry>,
+    /// The budget and its unit, for the work report.
+    pub budget: u64,
+    pub unit: u32,
+}
+
+impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, S> {
+    pub fn new(system: &S, scenario: &Scenario) -> Self {
+        let f = &scenario.file;
+        let settings = PlannerSettings { seed: f.seed, ..PlannerSettings::default() };
+        ReplannerCore {
+            planner: build(f.planner, Problem::from_scene(system, &scenario.scene), settings),
+            scenario: scenario.clone(),
+            has_tree: false,
+        }
+    }
+
+    /// Re-roots (or restarts), plans for the target's budget and returns the plan set.
+    pub fn answer(&mut self, t: &TargetHeader) -> Result<PlanAnswer> {
+        let f = &self.scenario.file;
+        let root = from_bus::<NX>(&t.root);
+        let planner = &mut self.planner;
+        let mut fresh = 0;
+        // A restart from the root it already has (a hold that found nothing yet)
+        // continues that search rather than repeating it.
+        let same_root = self.has_tree && planner.tree().state(planner.tree().root()) == &root;
+        let found = if (t.kind == TARGET_REROOT && self.has_tree) || same_root {
+            find_node(planner.tree(), &root, 3)
+        } else {
+            None
+        };
+        let seconds = if t.kind == TARGET_RESTART { f.replan.restart_seconds } else { f.dt * f.replan.fraction };
+        let b = match found {
+            Some(id) => {
+                planner.reroot(id).map_err(|e| crate::error::other(format!("re-root: {e}")))?;
+                budget(&self.scenario, t.planner_iterations, t.deadline_ns, seconds)
+            }
+            None if t.kind == TARGET_RESTART => {
+                planner.restart(root);
+                budget(&self.scenario, t.planner_iterations, t.deadline_ns, f.replan.restart_seconds)
+            }
+            None => {
+                tracing::warn!("the target root is not in this tree: planning afresh from it");
+                fresh = 1;
+                planner.restart(root);
+                budget(&self.scenario, f.offline.iterations, 0, f.offline.seconds)
+            }
+        };
+        // Counted after a restart, which resets the planner's iteration count.
+        let before = planner.iterations();
+        let start = monotonic_ns();
+        let progress = planner.run(b);
+        self.has_tree = true;
+        let set = plan_set(planner.as_ref(), f.replan.plans);
+        let (n, entries) = plans::encode(&set, f.limits.max_path, f.limits.max_children);
+        let done = planner.iterations() - before;
+        let (budget_n, unit) = match b.iterations {
+            Some(i) => (i, UNIT_ITERATIONS),
+            None => (monotonic_ns().saturating_sub(start), UNIT_NANOSECONDS),
+        };
+        tracing::info!(
+            ?progress,
+            plans = n,
+            iterations = done,
+            nodes = planner.tree().len(),
+            best = set.first().map(|p| p.cost),
+            "plan set ready"
+        );
+        Ok(PlanAnswer {
+            plans: n,
+            fresh,
+            root: to_bus(&root),
+            iterations: done,
+            tree_nodes: planner.tree().len() as u64,
+            entries,
+            budget: budget_n,
+            unit,
+        })
+    }
+
+    /// The tree's edges in workspace coordinates (for the run's picture).
+    pub fn tree_segments(&self) -> Vec<TreeSegment> {
+        let tree = self.planner.tree();
+        let system = &self.planner.problem().system;
+        tree.ids()
+            .filter_map(|id| {
+                let n = tree.node(id);
+                n.parent.map(|p| TreeSegment { from: system.position(tree.state(p)), to: system.position(&n.state) })
+            })
+            .collect()
+    }
+}
+
 impl SystemVisitor for Job {
     type Output = Result<Exit>;
-    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) -> Result<Exit> {
+    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, _scene: &Scene) -> Result<Exit> {
         let ctx = self.ctx;
         let f = &ctx.scenario.file;
-        let settings = PlannerSettings { seed: f.seed, ..PlannerSettings::default() };
-        let mut planner = build(f.planner, Problem::from_scene(system, scene), settings);
+        let mut core = ReplannerCore::<NX, NU, S>::new(system, &ctx.scenario);
         let targets = ctx.bus.slice_inbox::<TargetHeader, Edge>(&names::TARGET)?;
         let out = ctx.bus.slice_outbox::<PlanSetHeader, PlanEntry>(
             &names::PLAN_SET,
@@ -96,8 +210,6 @@ impl SystemVisitor for Job {
         let _t = waitset.attach_notification(targets.listener());
         let _c = waitset.attach_notification(ctx.control_listener());
         ctx.heartbeat(0);
-        // A fresh process has no tree: its first re-root target cannot be honoured.
-        let mut has_tree = false;
         loop {
             if let Some(exit) = service::sleep(&waitset, service::HEARTBEAT_PERIOD)? {
                 return Ok(exit);
@@ -118,98 +230,36 @@ impl SystemVisitor for Job {
                 let _span = tracing::info_span!("cycle", module = "replanner", cycle).entered();
                 ctx.report_hop(cycle, HOP_TARGET, t.header.stamp_ns, received);
                 if t.kind == TARGET_FINISH {
-                    let sent = send_tree(&ctx, &tree_out, system, planner.tree(), cycle)?;
+                    let segments = core.tree_segments();
+                    let header = TreeHeader {
+                        header: ctx.bus.header(cycle),
+                        nodes: core.planner.tree().len() as u64,
+                        truncated: (segments.len() > tree_out.max_len()) as u32,
+                        _pad: 0,
+                    };
+                    let sent = tree_out.send(header, &segments)?;
                     tracing::info!(edges = sent, "final tree sent");
                     continue;
                 }
-                let root = from_bus::<NX>(&t.root);
                 let start = monotonic_ns();
-                let mut fresh = 0;
-                // A restart from the root it already has (a hold that found nothing yet)
-                // continues that search rather than repeating it.
-                let same_root = has_tree && planner.tree().state(planner.tree().root()) == &root;
-                let found = if (t.kind == TARGET_REROOT && has_tree) || same_root {
-                    find_node(planner.tree(), &root, 3)
-                } else {
-                    None
-                };
-                let seconds =
-                    if t.kind == TARGET_RESTART { f.replan.restart_seconds } else { f.dt * f.replan.fraction };
-                let b = match found {
-                    Some(id) => {
-                        planner.reroot(id).map_err(|e| crate::error::other(format!("re-root: {e}")))?;
-                        budget(&ctx.scenario, t.planner_iterations, t.deadline_ns, seconds)
-                    }
-                    None if t.kind == TARGET_RESTART => {
-                        planner.restart(root);
-                        budget(&ctx.scenario, t.planner_iterations, t.deadline_ns, f.replan.restart_seconds)
-                    }
-                    None => {
-                        tracing::warn!("the target root is not in this tree: planning afresh from it");
-                        fresh = 1;
-                        planner.restart(root);
-                        budget(&ctx.scenario, f.offline.iterations, 0, f.offline.seconds)
-                    }
-                };
-                // Counted after a restart, which resets the planner's iteration count.
-                let before = planner.iterations();
-                let progress = planner.run(b);
-                has_tree = true;
-                let set = plan_set(planner.as_ref(), f.replan.plans);
-                let (n, entries) = plans::encode(&set, f.limits.max_path, f.limits.max_children);
-                let done = planner.iterations() - before;
-                let end = monotonic_ns();
+                let a = core.answer(&t)?;
                 out.send(
                     PlanSetHeader {
                         header: ctx.bus.header(cycle),
-                        plans: n,
-                        fresh,
-                        root: to_bus(&root),
-                        iterations: done,
-                        tree_nodes: planner.tree().len() as u64,
+                        plans: a.plans,
+                        fresh: a.fresh,
+                        root: a.root,
+                        iterations: a.iterations,
+                        tree_nodes: a.tree_nodes,
                         target_received_ns: received,
                         work_start_ns: start,
                     },
-                    &entries,
+                    &a.entries,
                 )?;
-                let (budget_n, unit) = match b.iterations {
-                    Some(i) => (i, UNIT_ITERATIONS),
-                    None => (end.saturating_sub(start), UNIT_NANOSECONDS),
-                };
-                ctx.report_span(cycle, WHAT_WORK, start, end, budget_n, unit, done);
-                tracing::info!(
-                    ?progress,
-                    plans = n,
-                    iterations = done,
-                    nodes = planner.tree().len(),
-                    best = set.first().map(|p| p.cost),
-                    "plan set sent"
-                );
+                ctx.report_span(cycle, WHAT_WORK, start, monotonic_ns(), a.budget, a.unit, a.iterations);
+                tracing::info!(plans = a.plans, "plan set sent");
             }
             ctx.heartbeat(0);
         }
     }
-}
-
-fn send_tree<const NX: usize, const NU: usize, S: System<NX, NU>>(
-    ctx: &Ctx,
-    out: &SliceOutbox<TreeHeader, TreeSegment>,
-    system: &S,
-    tree: &Tree<NX, NU>,
-    cycle: u64,
-) -> Result<usize> {
-    let segments: Vec<TreeSegment> = tree
-        .ids()
-        .filter_map(|id| {
-            let n = tree.node(id);
-            n.parent.map(|p| TreeSegment { from: system.position(tree.state(p)), to: system.position(&n.state) })
-        })
-        .collect();
-    let header = TreeHeader {
-        header: ctx.bus.header(cycle),
-        nodes: tree.len() as u64,
-        truncated: (segments.len() > out.max_len()) as u32,
-        _pad: 0,
-    };
-    Ok(out.send(header, &segments)?)
 }

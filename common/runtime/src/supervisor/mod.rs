@@ -3,7 +3,7 @@
 //! back-off, records the run, and on completion or SIGINT/SIGTERM stops everyone
 //! (stop → SIGTERM → SIGKILL), reaps every child and removes the group's files.
 mod children;
-mod outputs;
+pub mod outputs;
 
 pub use outputs::Outcome;
 

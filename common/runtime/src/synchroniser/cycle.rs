@@ -4,9 +4,8 @@ use crate::convert::{from_bus, to_bus};
 use crate::decide::{decide, Decision, Source};
 use crate::error::Result;
 use crate::optimiser::scene_loss;
-use crate::plans::Plan;
+use crate::plans::{self, Plan};
 use crate::scenario::{ClockMode, Scenario};
-use crate::service::Ctx;
 use aura_bus::*;
 use aura_model::{Control, State, System};
 use aura_optimise::{Candidates, Child};
@@ -26,7 +25,7 @@ pub(super) enum Kind {
 
 /// The cycle in flight and what it waits for.
 #[derive(Debug, Clone)]
-pub(super) struct Cycle<const NX: usize, const NU: usize> {
+pub struct Cycle<const NX: usize, const NU: usize> {
     pub(super) k: u64,
     pub(super) kind: Kind,
     pub(super) start_ns: u64,
@@ -48,6 +47,36 @@ pub(super) struct Cycle<const NX: usize, const NU: usize> {
     pub(super) last_input_ns: u64,
 }
 
+impl<const NX: usize, const NU: usize> Cycle<NX, NU> {
+    /// Takes the observation of this cycle (`now`: when it arrived).
+    pub fn accept_observation(&mut self, o: Observation, now: u64) {
+        if o.header.cycle == self.k {
+            self.obs = Some(o);
+            self.last_input_ns = self.last_input_ns.max(now);
+        }
+    }
+
+    /// Takes the plan set of this cycle.
+    pub fn accept_plan_set(&mut self, h: PlanSetHeader, entries: &[PlanEntry], now: u64) {
+        if h.header.cycle == self.k {
+            self.plans = Some((h, plans::decode::<NX, NU>(h.plans, entries)));
+            self.last_input_ns = self.last_input_ns.max(now);
+        }
+    }
+
+    /// Takes the candidate batch of this cycle; an empty batch is an answer too.
+    pub fn accept_candidates(&mut self, h: CandidateHeader, records: &[Candidate], now: u64) {
+        if h.header.cycle == self.k {
+            if h.samples == 0 {
+                self.expect_optimiser = false;
+            } else {
+                self.candidates = Some((h, candidates_of::<NX, NU>(&h, records)));
+            }
+            self.last_input_ns = self.last_input_ns.max(now);
+        }
+    }
+}
+
 /// Running totals for the summary.
 #[derive(Debug, Default)]
 pub(super) struct Totals {
@@ -62,10 +91,7 @@ pub(super) struct Totals {
     pub(super) restart_plans: u64,
 }
 
-pub(super) fn candidates_of<const NX: usize, const NU: usize>(
-    h: &CandidateHeader,
-    records: &[Candidate],
-) -> Candidates<NX, NU> {
+fn candidates_of<const NX: usize, const NU: usize>(h: &CandidateHeader, records: &[Candidate]) -> Candidates<NX, NU> {
     let (b, c) = (h.samples as usize, h.children as usize);
     let mut samples = vec![State::<NX>::zeros(); b];
     let mut controls = vec![Control::<NU>::zeros(); b * c];
@@ -81,14 +107,22 @@ pub(super) fn candidates_of<const NX: usize, const NU: usize>(
     Candidates { children: c, samples, controls, errors, iterations: h.steps as usize }
 }
 
-pub(super) struct Sync<'a, const NX: usize, const NU: usize, S: System<NX, NU>> {
-    pub(super) ctx: &'a Ctx,
+/// Where the synchroniser's messages go: the bus, or (in-process lockstep) plain queues.
+pub trait SyncPorts {
+    /// A header from the synchroniser for `cycle`, stamped now.
+    fn header(&self, cycle: u64) -> Header;
+    fn command(&self, c: Command) -> Result<()>;
+    /// Publishes a target; returns how many edges it carries (the slice is sized up front).
+    fn target(&self, h: TargetHeader, edges: &[Edge]) -> Result<usize>;
+    fn record(&self, r: CycleRecord) -> Result<()>;
+    fn summary(&self, s: RunSummary) -> Result<()>;
+    fn report(&self, r: Report);
+}
+
+pub(super) struct Sync<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> {
+    pub(super) ports: P,
     pub(super) scenario: &'a Scenario,
     pub(super) problem: Problem<NX, NU, S>,
-    pub(super) command: Outbox<Command>,
-    pub(super) target: SliceOutbox<TargetHeader, Edge>,
-    pub(super) record: Outbox<CycleRecord>,
-    pub(super) summary: Outbox<RunSummary>,
     pub(super) up: BTreeMap<u32, bool>,
     /// π*, the plan being followed (root = the state the current control leads to... once
     /// advanced), for a late replanner.
@@ -104,7 +138,28 @@ pub(super) struct Sync<'a, const NX: usize, const NU: usize, S: System<NX, NU>> 
     pub(super) pool: rayon::ThreadPool,
 }
 
-impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sync<'_, NX, NU, S> {
+impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync<'a, NX, NU, S, P> {
+    pub(super) fn new(scenario: &'a Scenario, system: &S, ports: P) -> Result<Self> {
+        Ok(Sync {
+            ports,
+            scenario,
+            problem: Problem::from_scene(system, &scenario.scene),
+            up: BTreeMap::new(),
+            pi_star: None,
+            observed: scenario.scene.start_state::<NX>(),
+            totals: Totals::default(),
+            run_start_ns: monotonic_ns(),
+            offline_attempts: 0,
+            finished: false,
+            command_sent_ns: 0,
+            pool: rayon::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .use_current_thread()
+                .build()
+                .map_err(|e| crate::error::other(format!("thread pool: {e}")))?,
+        })
+    }
+
     pub(super) fn realtime(&self) -> bool {
         self.scenario.file.clock == ClockMode::Realtime
     }
@@ -142,8 +197,8 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sync<'_, NX, NU, S> {
             // The executor holds the plant if the next command is not here a whole
             // interval after this one is due.
             let next_deadline_ns = if realtime { c.due_ns + self.wall_ns(f.dt).max(100_000_000) } else { 0 };
-            self.command.send(Command {
-                header: self.ctx.bus.header(c.k),
+            self.ports.command(Command {
+                header: self.ports.header(c.k),
                 mode,
                 _pad: 0,
                 control: to_bus(&c.control),
@@ -156,11 +211,11 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sync<'_, NX, NU, S> {
         let predicted = self.problem.system.propagate(&self.observed, &c.control, f.dt);
         let edges: Vec<Edge> =
             c.children.iter().map(|ch| Edge { state: to_bus(&ch.state), control: to_bus(&ch.control) }).collect();
-        let sent = self.target.send(
+        let sent = self.ports.target(
             TargetHeader {
-                header: self.ctx.bus.header(c.k),
+                header: self.ports.header(c.k),
                 kind,
-                children: edges.len().min(self.target.max_len()) as u32,
+                children: edges.len() as u32,
                 root: to_bus(&root),
                 predicted: to_bus(&predicted),
                 planner_iterations: if realtime { 0 } else { iterations },
@@ -192,7 +247,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sync<'_, NX, NU, S> {
     pub(super) fn finish(&mut self, c: &Cycle<NX, NU>, outcome: u32, detail: &str) -> Result<()> {
         let t = &self.totals;
         let mut s = RunSummary {
-            header: self.ctx.bus.header(c.k),
+            header: self.ports.header(c.k),
             outcome,
             _pad: 0,
             cycles: c.k,
@@ -208,9 +263,9 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sync<'_, NX, NU, S> {
             detail: [0; 96],
         };
         s.set_detail(detail);
-        self.target
-            .send(TargetHeader { header: self.ctx.bus.header(c.k), kind: TARGET_FINISH, ..Default::default() }, &[])?;
-        self.summary.send(s)?;
+        self.ports
+            .target(TargetHeader { header: self.ports.header(c.k), kind: TARGET_FINISH, ..Default::default() }, &[])?;
+        self.ports.summary(s)?;
         self.finished = true;
         tracing::info!(outcome, cycles = c.k, cost = t.cost, detail, "run finished");
         Ok(())
@@ -291,8 +346,8 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sync<'_, NX, NU, S> {
         }
 
         // The record of the cycle that just ended.
-        self.record.send(CycleRecord {
-            header: self.ctx.bus.header(c.k),
+        self.ports.record(CycleRecord {
+            header: self.ports.header(c.k),
             observed: to_bus(&x),
             nominal: to_bus(&c.expected),
             control: to_bus(&c.control),
@@ -344,7 +399,17 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sync<'_, NX, NU, S> {
         };
         let next = self.begin(next)?;
         // The decision latency: last input received → next command published.
-        self.ctx.report_span(c.k, WHAT_DECISION, decided_from, self.command_sent_ns, 0, UNIT_NANOSECONDS, 0);
+        self.ports.report(Report {
+            header: self.ports.header(c.k),
+            unit: UNIT_NANOSECONDS,
+            what: WHAT_DECISION,
+            start_ns: decided_from,
+            end_ns: self.command_sent_ns,
+            budget: 0,
+            done: 0,
+            flags: 0,
+            _pad: 0,
+        });
         Ok(Some(next))
     }
 

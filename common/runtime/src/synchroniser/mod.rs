@@ -5,13 +5,12 @@
 mod cycle;
 
 use crate::error::Result;
-use crate::plans;
+use crate::scenario::Scenario;
 use crate::service::{self, Ctx, Exit};
 use aura_bus::*;
 use aura_model::{Scene, System, SystemVisitor};
-use aura_planning::Problem;
-use cycle::{candidates_of, Cycle, Kind, Sync, Totals};
-use std::collections::BTreeMap;
+pub use cycle::{Cycle, SyncPorts};
+use cycle::{Kind, Sync};
 use std::time::Duration;
 
 /// The synchroniser process's body.
@@ -34,28 +33,14 @@ impl SystemVisitor for Job {
         let plan_sets = ctx.bus.slice_inbox::<PlanSetHeader, PlanEntry>(&names::PLAN_SET)?;
         let cand_in = ctx.bus.slice_inbox::<CandidateHeader, Candidate>(&names::CANDIDATES)?;
         let health = ctx.bus.inbox::<Health>(&names::HEALTH)?;
-        let mut sync = Sync {
+        let ports = BusPorts {
             ctx,
-            scenario,
-            problem: Problem::from_scene(system, scene),
             command: ctx.bus.outbox(&names::COMMAND)?,
             target: ctx.bus.slice_outbox(&names::TARGET, f.limits.max_children)?,
             record: ctx.bus.outbox(&names::CYCLE_RECORD)?,
             summary: ctx.bus.outbox(&names::SUMMARY)?,
-            up: BTreeMap::new(),
-            pi_star: None,
-            observed: scene.start_state::<NX>(),
-            totals: Totals::default(),
-            run_start_ns: monotonic_ns(),
-            offline_attempts: 0,
-            finished: false,
-            command_sent_ns: 0,
-            pool: rayon::ThreadPoolBuilder::new()
-                .num_threads(1)
-                .use_current_thread()
-                .build()
-                .map_err(|e| crate::error::other(format!("thread pool: {e}")))?,
         };
+        let mut sync = Sync::new(scenario, system, ports)?;
         let waitset = service::waitset()?;
         let _g = [
             waitset.attach_notification(observations.listener()),
@@ -116,9 +101,8 @@ impl SystemVisitor for Job {
                     continue;
                 }
                 ctx.report_hop(o.header.cycle, HOP_OBSERVATION, o.header.stamp_ns, now);
-                if let Some(c) = cycle.as_mut().filter(|c| c.k == o.header.cycle) {
-                    c.obs = Some(o);
-                    c.last_input_ns = c.last_input_ns.max(now);
+                if let Some(c) = cycle.as_mut() {
+                    c.accept_observation(o, now);
                 }
             }
             plan_sets.take_events();
@@ -129,9 +113,8 @@ impl SystemVisitor for Job {
                     continue;
                 }
                 ctx.report_hop(h.header.cycle, HOP_PLAN_SET, h.header.stamp_ns, now);
-                if let Some(c) = cycle.as_mut().filter(|c| c.k == h.header.cycle) {
-                    c.plans = Some((h, plans::decode::<NX, NU>(h.plans, sample.payload())));
-                    c.last_input_ns = c.last_input_ns.max(now);
+                if let Some(c) = cycle.as_mut() {
+                    c.accept_plan_set(h, sample.payload(), now);
                 }
             }
             cand_in.take_events();
@@ -142,14 +125,8 @@ impl SystemVisitor for Job {
                     continue;
                 }
                 ctx.report_hop(h.header.cycle, HOP_CANDIDATES, h.header.stamp_ns, now);
-                if let Some(c) = cycle.as_mut().filter(|c| c.k == h.header.cycle) {
-                    // An empty batch is an answer too: nothing to choose from.
-                    if h.samples == 0 {
-                        c.expect_optimiser = false;
-                    } else {
-                        c.candidates = Some((h, candidates_of::<NX, NU>(&h, sample.payload())));
-                    }
-                    c.last_input_ns = c.last_input_ns.max(now);
+                if let Some(c) = cycle.as_mut() {
+                    c.accept_candidates(h, sample.payload(), now);
                 }
             }
             if !sync.finished {
@@ -161,7 +138,7 @@ impl SystemVisitor for Job {
                             let offline = Cycle {
                                 kind: Kind::Offline,
                                 expected: scene.start_state::<NX>(),
-                                ..Sync::<NX, NU, S>::blank(0)
+                                ..Sync::<NX, NU, S, BusPorts>::blank(0)
                             };
                             cycle = Some(sync.begin(offline)?);
                         }
@@ -182,5 +159,74 @@ impl SystemVisitor for Job {
             }
             ctx.heartbeat(cycle.as_ref().map(|c| c.k).unwrap_or(0));
         }
+    }
+}
+
+/// The synchroniser's ports on the bus.
+struct BusPorts<'a> {
+    ctx: &'a Ctx,
+    command: Outbox<Command>,
+    target: SliceOutbox<TargetHeader, Edge>,
+    record: Outbox<CycleRecord>,
+    summary: Outbox<RunSummary>,
+}
+
+impl SyncPorts for BusPorts<'_> {
+    fn header(&self, cycle: u64) -> Header {
+        self.ctx.bus.header(cycle)
+    }
+    fn command(&self, c: Command) -> Result<()> {
+        Ok(self.command.send(c)?)
+    }
+    fn target(&self, h: TargetHeader, edges: &[Edge]) -> Result<usize> {
+        let mut h = h;
+        h.children = h.children.min(self.target.max_len() as u32);
+        Ok(self.target.send(h, edges)?)
+    }
+    fn record(&self, r: CycleRecord) -> Result<()> {
+        Ok(self.record.send(r)?)
+    }
+    fn summary(&self, s: RunSummary) -> Result<()> {
+        Ok(self.summary.send(s)?)
+    }
+    fn report(&self, r: Report) {
+        self.ctx.report(r)
+    }
+}
+
+/// A synchroniser driven by calls instead of a bus: lockstep, every module up, each cycle
+/// concluded once its inputs were handed to the [`Cycle`] (in-process composition).
+pub struct LockstepSync<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts>(Sync<'a, NX, NU, S, P>);
+
+impl<const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> std::fmt::Debug
+    for LockstepSync<'_, NX, NU, S, P>
+{
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LockstepSync").finish_non_exhaustive()
+    }
+}
+
+impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> LockstepSync<'a, NX, NU, S, P> {
+    /// Begins the offline phase; its target is in `ports`.
+    pub fn start(scenario: &'a Scenario, system: &S, ports: P) -> Result<(Self, Cycle<NX, NU>)> {
+        let mut sync = Sync::new(scenario, system, ports)?;
+        for m in [Module::Bridge, Module::Executor, Module::Replanner, Module::Optimiser] {
+            sync.up.insert(m as u32, true);
+        }
+        let offline = Cycle {
+            kind: Kind::Offline,
+            expected: scenario.scene.start_state::<NX>(),
+            ..Sync::<NX, NU, S, P>::blank(0)
+        };
+        let first = sync.begin(offline)?;
+        Ok((LockstepSync(sync), first))
+    }
+
+    /// Concludes `c` (all its inputs given) and begins the next cycle, or ends the run.
+    pub fn step(&mut self, c: Cycle<NX, NU>) -> Result<Option<Cycle<NX, NU>>> {
+        if !self.0.ready(&c) {
+            return Err(crate::error::other(format!("cycle {} is missing an input", c.k)));
+        }
+        self.0.conclude(c)
     }
 }
