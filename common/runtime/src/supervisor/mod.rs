@@ -187,7 +187,12 @@ impl Supervisor<'_> {
                 if b.header.check(self.run_id).is_err() {
                     continue;
                 }
-                if let Some(k) = kids.iter_mut().find(|k| k.module as u32 == b.header.sender && k.pid == b.pid) {
+                // A bridge may be a wrapper around the process that speaks the bus: its pid is
+                // not checked (it is never restarted, so no stale heartbeat can mislead).
+                let ours = |k: &Supervised| {
+                    k.module as u32 == b.header.sender && (k.pid == b.pid || k.module == Module::Bridge)
+                };
+                if let Some(k) = kids.iter_mut().find(|k| ours(k)) {
                     k.last_seen = Instant::now();
                     if !k.up && k.running() {
                         k.up = true;
