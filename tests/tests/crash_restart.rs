@@ -38,22 +38,20 @@ fn a_killed_optimiser_is_restarted_and_the_run_reaches_the_goal() {
 #[test]
 fn a_service_that_keeps_crashing_ends_the_run_once_its_restarts_are_spent() {
     let tmp = Scratch::new("limit");
-    let scenario = scenario(
-        "car_two_routes.toml",
-        &[("iterations = 300", "iterations = 20000"), ("max_cycles =", "max_cycles = 100000")],
-        &tmp.0,
-    );
+    // An offline phase that outlasts the test: the synchroniser waits for the replanner the
+    // whole time, so the run cannot end any other way.
+    let scenario = scenario("car_two_routes.toml", &[("iterations = 20000", "iterations = 1000000000")], &tmp.0);
     {
         use std::io::Write;
         let mut f = std::fs::OpenOptions::new().append(true).open(&scenario).unwrap();
         writeln!(
             f,
-            "\n[supervision]\nmax_restarts = 1\nbackoff_ms = 50\nhealth_timeout_s = 60.0\nstop_timeout_s = 1.0"
+            "\n[supervision]\nmax_restarts = 1\nbackoff_ms = 50\nhealth_timeout_s = 600.0\nstop_timeout_s = 1.0"
         )
         .unwrap();
     }
     let mut run = Run::start(&scenario, &tmp.0.join("run"));
-    run.wait_for_log("replanner", "cycle=2}", Duration::from_secs(60));
+    run.wait_for_log("synchroniser", "offline phase", Duration::from_secs(60));
     let first = run.pid_of("replanner").unwrap();
     kill(Pid::from_raw(first as i32), Signal::SIGKILL).unwrap();
     // The successor is started after the back-off; kill it too.

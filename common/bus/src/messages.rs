@@ -98,6 +98,10 @@ pub struct TargetHeader {
     pub kind: u32,
     /// How many slice entries are children of `root`.
     pub children: u32,
+    /// 0: for every module; otherwise the one [`crate::Module`] it is sent again for (a
+    /// restarted replanner or optimiser that missed it).
+    pub only: u32,
+    pub _pad: u32,
     /// The new root: x_next of π*.
     pub root: Vector,
     /// Where the control being executed is predicted to end (the optimiser samples around it).

@@ -133,7 +133,8 @@ impl SystemVisitor for Job {
                 let t = *sample.user_header();
                 let children = children_of::<NX, NU>(&t, sample.payload());
                 drop(sample);
-                if t.header.check(ctx.bus.run_id).is_err() || t.kind == TARGET_FINISH {
+                let for_us = t.only == 0 || t.only == Module::Optimiser as u32;
+                if t.header.check(ctx.bus.run_id).is_err() || t.kind == TARGET_FINISH || !for_us {
                     continue;
                 }
                 let cycle = t.header.cycle;

@@ -226,6 +226,9 @@ impl SystemVisitor for Job {
                     tracing::warn!("ignoring a target: {why}");
                     continue;
                 }
+                if t.only != 0 && t.only != Module::Replanner as u32 {
+                    continue;
+                }
                 let cycle = t.header.cycle;
                 let _span = tracing::info_span!("cycle", module = "replanner", cycle).entered();
                 ctx.report_hop(cycle, HOP_TARGET, t.header.stamp_ns, received);

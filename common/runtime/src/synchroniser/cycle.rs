@@ -41,6 +41,8 @@ pub struct Cycle<const NX: usize, const NU: usize> {
     pub(super) children: Vec<Child<NX, NU>>,
     pub(super) expect_replanner: bool,
     pub(super) expect_optimiser: bool,
+    /// The target as published, to send again to a restarted module.
+    pub(super) target: Option<(TargetHeader, Vec<Edge>)>,
     pub(super) obs: Option<Observation>,
     pub(super) plans: Option<(PlanSetHeader, Vec<Plan<NX, NU>>)>,
     pub(super) candidates: Option<(CandidateHeader, Candidates<NX, NU>)>,
@@ -211,26 +213,40 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
         let predicted = self.problem.system.propagate(&self.observed, &c.control, f.dt);
         let edges: Vec<Edge> =
             c.children.iter().map(|ch| Edge { state: to_bus(&ch.state), control: to_bus(&ch.control) }).collect();
-        let sent = self.ports.target(
-            TargetHeader {
-                header: self.ports.header(c.k),
-                kind,
-                children: edges.len() as u32,
-                root: to_bus(&root),
-                predicted: to_bus(&predicted),
-                planner_iterations: if realtime { 0 } else { iterations },
-                optimiser_steps: if realtime { 0 } else { f.optimise.steps as u64 },
-                deadline_ns: if realtime { now + self.wall_ns(budget_s) } else { 0 },
-            },
-            &edges,
-        )?;
+        let header = TargetHeader {
+            header: self.ports.header(c.k),
+            kind,
+            children: edges.len() as u32,
+            only: 0,
+            _pad: 0,
+            root: to_bus(&root),
+            predicted: to_bus(&predicted),
+            planner_iterations: if realtime { 0 } else { iterations },
+            optimiser_steps: if realtime { 0 } else { f.optimise.steps as u64 },
+            deadline_ns: if realtime { now + self.wall_ns(budget_s) } else { 0 },
+        };
+        let sent = self.ports.target(header, &edges)?;
         c.children.truncate(sent);
-        // A restart plan is waited for even while the replanner is down: there is nothing
-        // else to follow.
-        c.expect_replanner = self.is_up(Module::Replanner) || c.kind != Kind::Apply;
-        c.expect_optimiser = self.is_up(Module::Optimiser) && c.kind == Kind::Apply && !c.children.is_empty();
+        c.target = Some((TargetHeader { children: sent as u32, ..header }, edges[..sent].to_vec()));
+        // Lockstep waits for a module that is down: the supervisor restarts it (and the
+        // target is sent again to its successor) or ends the run. Realtime goes on with
+        // fallbacks, except for a restart plan: there is nothing else to follow.
+        let lockstep = !realtime;
+        c.expect_replanner = lockstep || self.is_up(Module::Replanner) || c.kind != Kind::Apply;
+        c.expect_optimiser =
+            (lockstep || self.is_up(Module::Optimiser)) && c.kind == Kind::Apply && !c.children.is_empty();
         tracing::info!(cycle = c.k, kind = ?c.kind, "cycle started");
         Ok(c)
+    }
+
+    /// Sends the cycle's target again, for `to` only (a restarted module that missed it).
+    pub(super) fn resend_target(&self, c: &Cycle<NX, NU>, to: Module) -> Result<()> {
+        if let Some((h, edges)) = &c.target {
+            let h = TargetHeader { header: self.ports.header(c.k), only: to as u32, ..*h };
+            self.ports.target(h, edges)?;
+            tracing::info!(cycle = c.k, module = to.name(), "target sent again");
+        }
+        Ok(())
     }
 
     /// Whether the cycle can be decided now.
@@ -427,6 +443,7 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
             children: Vec::new(),
             expect_replanner: false,
             expect_optimiser: false,
+            target: None,
             obs: None,
             plans: None,
             candidates: None,

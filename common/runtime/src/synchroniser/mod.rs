@@ -79,18 +79,21 @@ impl SystemVisitor for Job {
                 if was != up {
                     tracing::info!(module = ?Module::from_u32(h.module), up, "health");
                 }
-                if let Some(c) = cycle.as_mut() {
-                    if !up && h.module == Module::Optimiser as u32 {
-                        c.expect_optimiser = false;
+                if let (Some(c), Some(m)) = (cycle.as_mut(), Module::from_u32(h.module)) {
+                    if !up && sync.realtime() {
+                        // Realtime does not wait for the dead: fallbacks (see begin()).
+                        if m == Module::Optimiser {
+                            c.expect_optimiser = false;
+                        }
+                        if m == Module::Replanner && c.kind == Kind::Apply {
+                            c.expect_replanner = false;
+                        }
                     }
-                    if !up && h.module == Module::Replanner as u32 && c.kind == Kind::Apply {
-                        c.expect_replanner = false;
-                    }
-                    // A restart plan asked of a replanner that died: ask its successor.
-                    if up && !was && h.module == Module::Replanner as u32 && c.kind != Kind::Apply && c.plans.is_none()
-                    {
-                        let again = Cycle { plans: None, ..c.clone() };
-                        *c = sync.begin(again)?;
+                    // A successor that came up after this cycle's target was published.
+                    let pending = (m == Module::Replanner && c.expect_replanner && c.plans.is_none())
+                        || (m == Module::Optimiser && c.expect_optimiser && c.candidates.is_none());
+                    if up && !was && pending {
+                        sync.resend_target(c, m)?;
                     }
                 }
             }
