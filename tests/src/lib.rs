@@ -163,17 +163,22 @@ impl Run {
         self.processes().into_iter().rev().find(|p| p.0 == module).map(|p| p.1)
     }
 
-    /// The group's iceoryx2 prefix (from the children's arguments).
-    pub fn prefix(&self) -> Option<String> {
+    /// The value of `flag` in the children's arguments.
+    fn child_arg(&self, flag: &str) -> Option<String> {
         let p = self.processes();
         let args = &p.first()?.3;
         let mut it = args.split(' ');
         while let Some(a) = it.next() {
-            if a == "--prefix" {
+            if a == flag {
                 return it.next().map(str::to_string);
             }
         }
         None
+    }
+
+    /// The group's iceoryx2 prefix (from the children's arguments).
+    pub fn prefix(&self) -> Option<String> {
+        self.child_arg("--prefix")
     }
 
     /// Waits until `module`'s log contains `needle`.
@@ -224,6 +229,10 @@ impl Drop for Run {
             for f in shm_files(&prefix) {
                 let _ = std::fs::remove_file(f);
             }
+        }
+        // What a supervisor that was killed outright could not remove.
+        if let Some(root) = self.child_arg("--root").filter(|r| r.starts_with("/tmp/aura-iox-")) {
+            let _ = std::fs::remove_dir_all(root);
         }
     }
 }
