@@ -1,6 +1,6 @@
 //! The kinematic car (bicycle model) with a closed-form arc.
 use crate::angle;
-use crate::system::{Control, Jacobian, State, System};
+use crate::system::{Control, IndexPoint, Jacobian, State, System, INDEX_DIMS};
 use rand::Rng;
 
 /// Bicycle model: state (x, y, θ), control (v, δ), ω = v·tan δ / L.
@@ -103,6 +103,26 @@ impl System<3, 2> for KinematicCar {
         2
     }
 
+    /// (w_p·x, w_p·y, w_a·θ): since a + b ≥ √(a² + b²), the metric w_p‖Δxy‖ + w_a|Δθ| is at
+    /// least the Euclidean distance of these points, θ wrapping.
+    #[inline]
+    fn index_point(&self, x: &State<3>) -> IndexPoint {
+        [self.position_weight * x[0], self.position_weight * x[1], self.angle_weight * x[2], 0.0, 0.0, 0.0]
+    }
+
+    fn index_dims(&self) -> usize {
+        3
+    }
+
+    fn index_bounds(&self, lo: &[f64; 3], hi: &[f64; 3]) -> (IndexPoint, IndexPoint) {
+        let (p, a, pi) = (self.position_weight, self.angle_weight, std::f64::consts::PI);
+        ([p * lo[0], p * lo[1], -a * pi, 0.0, 0.0, 0.0], [p * hi[0], p * hi[1], a * pi, 0.0, 0.0, 0.0])
+    }
+
+    fn index_periodic(&self) -> [bool; INDEX_DIMS] {
+        [false, false, true, false, false, false]
+    }
+
     fn sample_state<R: Rng + ?Sized>(&self, rng: &mut R, lo: &[f64; 3], hi: &[f64; 3]) -> State<3> {
         State::<3>::new(
             rng.random_range(lo[0]..hi[0]),
@@ -178,5 +198,10 @@ mod tests {
             assert_relative_eq!(c.jacobian_u(&x, &u, dt), finite_difference_u(&c, &x, &u, dt), epsilon = 1e-5);
             assert_relative_eq!(c.jacobian_x(&x, &u, dt), finite_difference_x(&c, &x, &u, dt), epsilon = 1e-5);
         }
+    }
+
+    #[test]
+    fn index_points_bound_the_metric() {
+        index_bound_holds(&car(), &[-5.0, -5.0, 0.0], &[5.0, 5.0, 0.0]);
     }
 }

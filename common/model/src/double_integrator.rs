@@ -1,5 +1,5 @@
 //! The 6-D double integrator: p, v ∈ R³, control a ∈ R³, exact update.
-use crate::system::{Control, Jacobian, State, System};
+use crate::system::{Control, IndexPoint, Jacobian, State, System};
 use rand::Rng;
 
 /// p' = p + v·t + ½·a·t², v' = v + a·t. Velocity bounds are a validity condition, checked
@@ -73,6 +73,28 @@ impl System<6, 3> for DoubleIntegrator {
         3
     }
 
+    /// (w_p·p, w_v·v): w_p‖Δp‖ + w_v‖Δv‖ ≥ √((w_p‖Δp‖)² + (w_v‖Δv‖)²), the Euclidean
+    /// distance of these points.
+    #[inline]
+    fn index_point(&self, x: &State<6>) -> IndexPoint {
+        let (p, v) = (self.position_weight, self.velocity_weight);
+        [p * x[0], p * x[1], p * x[2], v * x[3], v * x[4], v * x[5]]
+    }
+
+    /// Position only: SST's selection radius (0.5) is half the velocity range, so velocity
+    /// cells do not prune its queries and only cost time (measured: 26 k vs 31 k it/s).
+    fn index_dims(&self) -> usize {
+        3
+    }
+
+    fn index_bounds(&self, lo: &[f64; 3], hi: &[f64; 3]) -> (IndexPoint, IndexPoint) {
+        let (p, v, [vl, vh]) = (self.position_weight, self.velocity_weight, self.velocity);
+        (
+            [p * lo[0], p * lo[1], p * lo[2], v * vl, v * vl, v * vl],
+            [p * hi[0], p * hi[1], p * hi[2], v * vh, v * vh, v * vh],
+        )
+    }
+
     #[inline]
     fn intrinsically_valid(&self, x: &State<6>) -> bool {
         (3..6).all(|i| x[i] >= self.velocity[0] && x[i] <= self.velocity[1])
@@ -135,5 +157,10 @@ mod tests {
         assert!(d.intrinsically_valid(&x));
         x[4] = 0.51;
         assert!(!d.intrinsically_valid(&x));
+    }
+
+    #[test]
+    fn index_points_bound_the_metric() {
+        index_bound_holds(&di(), &[-3.0; 3], &[3.0; 3]);
     }
 }

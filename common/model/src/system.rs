@@ -6,6 +6,11 @@ use rand::Rng;
 pub type State<const NX: usize> = SVector<f64, NX>;
 /// A control vector of dimension `NU`.
 pub type Control<const NU: usize> = SVector<f64, NU>;
+/// Most coordinates of an index point ([`System::index_point`]).
+pub const INDEX_DIMS: usize = 6;
+/// A point for neighbour indices.
+pub type IndexPoint = [f64; INDEX_DIMS];
+
 /// A Jacobian of an `R`-vector with respect to a `C`-vector.
 pub type Jacobian<const R: usize, const C: usize> = SMatrix<f64, R, C>;
 
@@ -42,6 +47,24 @@ pub trait System<const NX: usize, const NU: usize>: Clone + Send + Sync + std::f
     /// positions of two states: `distance(a, b) >= position_weight() * |pos(a) - pos(b)|`.
     /// Neighbour indices over positions rely on it.
     fn position_weight(&self) -> f64;
+
+    /// Coordinates for neighbour indices: `distance(a, b) >= ‖index_point(a) −
+    /// index_point(b)‖₂` (differences on [`System::index_periodic`] axes taken the short
+    /// way round), so a grid over these points answers metric queries exactly. The first
+    /// [`System::index_dims`] entries are used.
+    fn index_point(&self, x: &State<NX>) -> IndexPoint;
+
+    /// How many coordinates [`System::index_point`] fills.
+    fn index_dims(&self) -> usize;
+
+    /// The box of index points of states whose position lies in [`lo`, `hi`]; a periodic
+    /// axis spans exactly one period.
+    fn index_bounds(&self, lo: &[f64; 3], hi: &[f64; 3]) -> (IndexPoint, IndexPoint);
+
+    /// Which index axes wrap around (an angle).
+    fn index_periodic(&self) -> [bool; INDEX_DIMS] {
+        [false; INDEX_DIMS]
+    }
 
     /// The workspace position of a state (z = 0 for planar systems).
     fn position(&self, x: &State<NX>) -> [f64; 3];
@@ -101,6 +124,30 @@ pub(crate) mod testing {
             j.set_column(c, &d);
         }
         j
+    }
+
+    /// Checks `distance >= ‖Δ index_point‖` (periodic axes the short way) on random pairs,
+    /// and that index points of states in the box lie in `index_bounds`.
+    pub fn index_bound_holds<const NX: usize, const NU: usize, S: System<NX, NU>>(s: &S, lo: &[f64; 3], hi: &[f64; 3]) {
+        let mut r = crate::rng::stream(21, 0);
+        let (ilo, ihi) = s.index_bounds(lo, hi);
+        let per = s.index_periodic();
+        for _ in 0..2000 {
+            let (a, b) = (s.sample_state(&mut r, lo, hi), s.sample_state(&mut r, lo, hi));
+            let (pa, pb) = (s.index_point(&a), s.index_point(&b));
+            let mut d2 = 0.0;
+            for i in 0..s.index_dims() {
+                assert!(pa[i] >= ilo[i] - 1e-12 && pa[i] <= ihi[i] + 1e-12, "axis {i} out of the index bounds");
+                let mut d = (pa[i] - pb[i]).abs();
+                if per[i] {
+                    let period = ihi[i] - ilo[i];
+                    d = d.rem_euclid(period);
+                    d = d.min(period - d);
+                }
+                d2 += d * d;
+            }
+            assert!(s.distance(&a, &b) >= d2.sqrt() - 1e-12);
+        }
     }
 
     pub fn finite_difference_x<const NX: usize, const NU: usize, S: System<NX, NU>>(

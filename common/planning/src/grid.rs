@@ -7,34 +7,85 @@
 //! radius and nearest queries exactly with the true metric evaluated on the candidates,
 //! angle wrap included, and is rebuilt in one pass.
 
-/// Most coordinates a grid indexes (a 3-D position plus a cost coordinate).
-pub const MAX_DIMS: usize = 4;
+/// Most coordinates a grid indexes (the index points of `System`).
+pub const MAX_DIMS: usize = aura_model::system::INDEX_DIMS;
 
-/// Item ids bucketed by the grid cell of their position.
+/// Most cells a grid allocates when it may choose how many axes to index.
+pub const MAX_CELLS: usize = 1 << 21;
+
+/// Item ids bucketed by the grid cell of their point.
 #[derive(Debug, Clone)]
 pub struct Grid {
     dims: usize,
     min: [f64; MAX_DIMS],
-    cell: f64,
+    /// Cell side per axis (a periodic axis divides its period into whole cells).
+    cell: [f64; MAX_DIMS],
+    /// The smallest side: what the ring search's distance bound uses.
+    min_cell: f64,
     counts: [usize; MAX_DIMS],
+    /// Index step per axis in `cells`.
+    strides: [usize; MAX_DIMS],
+    periodic: [bool; MAX_DIMS],
     cells: Vec<Vec<u32>>,
     len: usize,
 }
 
 impl Grid {
-    /// A grid over the box [`min`, `max`] in the first `dims` coordinates with cubic
-    /// cells of side `cell`. Points outside the box are clamped into its border cells,
-    /// which keeps every query exact.
+    /// A grid over the box [`min`, `max`] in the first `dims` coordinates with cells of
+    /// side `cell`. Points outside the box are clamped into its border cells, which keeps
+    /// every query exact.
     pub fn new(dims: usize, min: &[f64], max: &[f64], cell: f64) -> Self {
+        Self::with_periodic(dims, min, max, cell, [false; MAX_DIMS])
+    }
+
+    /// The most leading axes (at most `dims`) a grid of side `cell` over [`min`, `max`]
+    /// can index within [`MAX_CELLS`] cells: extra axes only sharpen the search, so a grid
+    /// may drop trailing ones and stay exact.
+    pub fn affordable_dims(dims: usize, min: &[f64], max: &[f64], cell: f64) -> usize {
+        let mut total = 1usize;
+        for i in 0..dims {
+            total = total.saturating_mul((((max[i] - min[i]) / cell).ceil() as usize).max(1));
+            if total > MAX_CELLS {
+                return i.max(1);
+            }
+        }
+        dims
+    }
+
+    /// As [`Grid::new`], where an axis marked periodic wraps around: [`min`, `max`) is
+    /// one period, and distances along it are taken the short way round.
+    pub fn with_periodic(dims: usize, min: &[f64], max: &[f64], cell: f64, periodic: [bool; MAX_DIMS]) -> Self {
         assert!(cell > 0.0 && (1..=MAX_DIMS).contains(&dims));
         let mut counts = [1usize; MAX_DIMS];
         let mut lo = [0.0; MAX_DIMS];
+        let mut side = [cell; MAX_DIMS];
+        let mut periodic_axes = [false; MAX_DIMS];
         for i in 0..dims {
             lo[i] = min[i];
             counts[i] = (((max[i] - min[i]) / cell).ceil() as usize).max(1);
+            if periodic[i] {
+                periodic_axes[i] = true;
+                side[i] = (max[i] - min[i]) / counts[i] as f64;
+            }
         }
-        let total = counts.iter().product();
-        Grid { dims, min: lo, cell, counts, cells: vec![Vec::new(); total], len: 0 }
+        let min_cell = side[..dims].iter().copied().fold(f64::INFINITY, f64::min);
+        let mut strides = [0usize; MAX_DIMS];
+        let mut total = 1;
+        for i in 0..MAX_DIMS {
+            strides[i] = total;
+            total *= counts[i];
+        }
+        Grid {
+            dims,
+            min: lo,
+            cell: side,
+            min_cell,
+            counts,
+            strides,
+            periodic: periodic_axes,
+            cells: vec![Vec::new(); total],
+            len: 0,
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -53,27 +104,38 @@ impl Grid {
         self.len = 0;
     }
 
+    /// The unclamped, unwrapped cell index of `v` along axis `i`.
     #[inline]
-    fn coord(&self, i: usize, v: f64) -> usize {
-        let k = ((v - self.min[i]) / self.cell).floor();
-        (k.max(0.0) as usize).min(self.counts[i] - 1)
+    fn raw(&self, i: usize, v: f64) -> isize {
+        ((v - self.min[i]) / self.cell[i]).floor() as isize
+    }
+
+    /// The cell index along axis `i`: wrapped on a periodic axis, else clamped.
+    #[inline]
+    fn fold(&self, i: usize, k: isize) -> usize {
+        let n = self.counts[i] as isize;
+        if self.periodic[i] {
+            k.rem_euclid(n) as usize
+        } else {
+            k.clamp(0, n - 1) as usize
+        }
     }
 
     #[inline]
     fn coords(&self, p: &[f64]) -> [usize; MAX_DIMS] {
         let mut c = [0usize; MAX_DIMS];
         for i in 0..self.dims {
-            c[i] = self.coord(i, p[i]);
+            c[i] = self.fold(i, self.raw(i, p[i]));
         }
         c
     }
 
     #[inline]
     fn index(&self, c: [usize; MAX_DIMS]) -> usize {
-        ((c[3] * self.counts[2] + c[2]) * self.counts[1] + c[1]) * self.counts[0] + c[0]
+        (0..self.dims).map(|i| c[i] * self.strides[i]).sum()
     }
 
-    /// The index of the cell holding position `p` (positions outside are clamped in).
+    /// The index of the cell holding point `p`.
     #[inline]
     pub fn cell_of(&self, p: &[f64]) -> usize {
         self.index(self.coords(p))
@@ -94,45 +156,72 @@ impl Grid {
         self.len -= 1;
     }
 
+    /// The cell indices along axis `i` that meet [v - r, v + r], each once.
+    #[inline]
+    fn span(&self, i: usize, v: f64, r: f64) -> (isize, isize) {
+        if i >= self.dims {
+            return (0, 0);
+        }
+        let (a, b) = (self.raw(i, v - r), self.raw(i, v + r));
+        let n = self.counts[i] as isize;
+        if self.periodic[i] {
+            if b - a + 1 >= n {
+                (0, n - 1)
+            } else {
+                (a, b)
+            }
+        } else {
+            (a.clamp(0, n - 1), b.clamp(0, n - 1))
+        }
+    }
+
     /// Calls `f` for every id whose cell meets the box of half-width `r` around `p`
-    /// (a superset of the ids within distance `r`).
+    /// (a superset of the ids within distance `r`), each once.
     #[inline]
     pub fn for_each_near(&self, p: &[f64], r: f64, mut f: impl FnMut(u32)) {
-        let mut lo = [0usize; MAX_DIMS];
-        let mut hi = [0usize; MAX_DIMS];
-        for i in 0..self.dims {
-            lo[i] = self.coord(i, p[i] - r);
-            hi[i] = self.coord(i, p[i] + r);
-        }
-        for w in lo[3]..=hi[3] {
-            for z in lo[2]..=hi[2] {
-                for y in lo[1]..=hi[1] {
-                    let row = ((w * self.counts[2] + z) * self.counts[1] + y) * self.counts[0];
-                    for x in lo[0]..=hi[0] {
-                        for &id in &self.cells[row + x] {
-                            f(id);
-                        }
-                    }
+        let s: [(isize, isize); MAX_DIMS] = std::array::from_fn(|i| self.span(i, p.get(i).copied().unwrap_or(0.0), r));
+        // An odometer over the outer axes; the innermost axis is a contiguous run.
+        let mut at: [isize; MAX_DIMS] = std::array::from_fn(|i| s[i].0);
+        loop {
+            let row: usize = (1..self.dims).map(|i| self.fold(i, at[i]) * self.strides[i]).sum();
+            for x in s[0].0..=s[0].1 {
+                for &id in &self.cells[row + self.fold(0, x)] {
+                    f(id);
                 }
+            }
+            let mut i = 1;
+            loop {
+                if i >= self.dims {
+                    return;
+                }
+                if at[i] < s[i].1 {
+                    at[i] += 1;
+                    break;
+                }
+                at[i] = s[i].0;
+                i += 1;
             }
         }
     }
 
     /// The id minimising `dist`, searching rings of cells outwards from `p` until no
     /// unvisited cell can hold anything closer. `weight` must satisfy
-    /// `dist(id) >= weight · ‖p - point(id)‖` for every id.
+    /// `dist(id) >= weight · ‖p - point(id)‖` for every id (periodic axes the short way).
     pub fn nearest(&self, p: &[f64], weight: f64, mut dist: impl FnMut(u32) -> f64) -> Option<(u32, f64)> {
         if self.len == 0 {
             return None;
         }
         let c = self.coords(p);
-        let max_ring = (0..self.dims).map(|i| c[i].max(self.counts[i] - 1 - c[i])).max().unwrap_or(0);
+        let max_ring = (0..self.dims)
+            .map(|i| if self.periodic[i] { self.counts[i] / 2 } else { c[i].max(self.counts[i] - 1 - c[i]) })
+            .max()
+            .unwrap_or(0);
         let mut best: Option<(u32, f64)> = None;
         for ring in 0..=max_ring {
             // A cell `ring` steps away is at least `ring - 1` cell widths from `p`, which
             // lies somewhere inside its own cell.
             if let Some((_, d)) = best {
-                if ring > 0 && d <= weight * self.cell * (ring - 1) as f64 {
+                if ring > 0 && d <= weight * self.min_cell * (ring - 1) as f64 {
                     break;
                 }
             }
@@ -146,39 +235,55 @@ impl Grid {
         best
     }
 
+    /// The cells along axis `i` at (wrapped) index distance at most `r` from `c`, each once,
+    /// with that distance.
+    fn ring_axis(&self, i: usize, c: usize, r: usize) -> Vec<(usize, usize)> {
+        let n = self.counts[i];
+        if i >= self.dims {
+            return vec![(0, 0)];
+        }
+        if self.periodic[i] {
+            if 2 * r + 1 >= n {
+                (0..n)
+                    .map(|k| {
+                        let d = k.abs_diff(c);
+                        (k, d.min(n - d))
+                    })
+                    .filter(|&(_, d)| d <= r)
+                    .collect()
+            } else {
+                (-(r as isize)..=r as isize).map(|o| (self.fold(i, c as isize + o), o.unsigned_abs())).collect()
+            }
+        } else {
+            (c.saturating_sub(r)..=(c + r).min(n - 1)).map(|k| (k, k.abs_diff(c))).collect()
+        }
+    }
+
     /// Visits the cells at Chebyshev distance exactly `ring` from cell `c`.
     fn for_each_in_ring(&self, c: [usize; MAX_DIMS], ring: usize, mut f: impl FnMut(u32)) {
-        let r = ring as isize;
-        let mut lo = [0isize; MAX_DIMS];
-        let mut hi = [0isize; MAX_DIMS];
-        for i in 0..self.dims {
-            lo[i] = (c[i] as isize - r).max(0);
-            hi[i] = (c[i] as isize + r).min(self.counts[i] as isize - 1);
-        }
-        let off = |i: usize, v: isize| (v - c[i] as isize).abs();
-        for w in lo[3]..=hi[3] {
-            for z in lo[2]..=hi[2] {
-                for y in lo[1]..=hi[1] {
-                    let on_shell = off(3, w) == r || off(2, z) == r || off(1, y) == r;
-                    let row =
-                        (((w as usize * self.counts[2] + z as usize) * self.counts[1]) + y as usize) * self.counts[0];
-                    let mut visit = |x: isize| {
-                        for &id in &self.cells[row + x as usize] {
-                            f(id);
-                        }
-                    };
-                    if on_shell {
-                        (lo[0]..=hi[0]).for_each(&mut visit);
-                    } else {
-                        // Only the two end cells of this row lie on the shell (r > 0 here:
-                        // at r = 0 every row is on the shell).
-                        for x in [c[0] as isize - r, c[0] as isize + r] {
-                            if x >= lo[0] && x <= hi[0] {
-                                visit(x);
-                            }
-                        }
+        let axes: [Vec<(usize, usize)>; MAX_DIMS] = std::array::from_fn(|i| self.ring_axis(i, c[i], ring));
+        let mut at = [0usize; MAX_DIMS];
+        loop {
+            let outer = (1..self.dims).map(|i| axes[i][at[i]].1).max().unwrap_or(0);
+            let row: usize = (1..self.dims).map(|i| axes[i][at[i]].0 * self.strides[i]).sum();
+            for &(x, dx) in &axes[0] {
+                if outer.max(dx) == ring {
+                    for &id in &self.cells[row + x] {
+                        f(id);
                     }
                 }
+            }
+            let mut i = 1;
+            loop {
+                if i >= self.dims {
+                    return;
+                }
+                if at[i] + 1 < axes[i].len() {
+                    at[i] += 1;
+                    break;
+                }
+                at[i] = 0;
+                i += 1;
             }
         }
     }
@@ -189,7 +294,7 @@ mod tests {
     use super::*;
     use rand::Rng;
 
-    fn dist(a: &[f64; 4], b: &[f64; 4]) -> f64 {
+    fn dist(a: &[f64; MAX_DIMS], b: &[f64; MAX_DIMS]) -> f64 {
         a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt()
     }
 
@@ -197,14 +302,14 @@ mod tests {
     /// points outside the box included.
     #[test]
     fn nearest_and_radius_match_brute_force() {
-        for dims in [2usize, 3, 4] {
+        for dims in [2usize, 3, 4, 6] {
             let mut rng = aura_model::rng::stream(11, dims as u64);
-            let min = [-3.0, -2.0, 0.0, 0.0];
-            let max = [3.0, 2.0, 3.0, 2.0];
+            let min = [-3.0, -2.0, 0.0, 0.0, -1.0, -1.0];
+            let max = [3.0, 2.0, 3.0, 2.0, 1.0, 1.0];
             let mut g = Grid::new(dims, &min, &max, 0.37);
             let mut pts = Vec::new();
             let sample = |rng: &mut aura_model::rng::Rng| {
-                let mut p = [0.0; 4];
+                let mut p = [0.0; MAX_DIMS];
                 for i in 0..dims {
                     p[i] = rng.random_range(min[i] - 0.5..max[i] + 0.5); // some outside: clamped
                 }
@@ -236,6 +341,42 @@ mod tests {
                 let expect: Vec<u32> = (0..400u32).filter(|&i| alive(i) && dist(&q, &pts[i as usize]) <= 0.5).collect();
                 assert_eq!(near, expect);
             }
+        }
+    }
+
+    /// The same oracle with a periodic third axis (an angle), distances the short way.
+    #[test]
+    fn periodic_axis_matches_brute_force() {
+        let period = std::f64::consts::TAU * 0.5;
+        let (min, max) = ([-2.0, -1.0, -0.5 * period], [2.0, 1.0, 0.5 * period]);
+        let mut g = Grid::with_periodic(3, &min, &max, 0.3, [false, false, true, false, false, false]);
+        let dist = |a: &[f64; 3], b: &[f64; 3]| {
+            let mut d = (a[2] - b[2]).abs() % period;
+            d = d.min(period - d);
+            ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + d * d).sqrt()
+        };
+        let mut rng = aura_model::rng::stream(12, 0);
+        let sample = |rng: &mut aura_model::rng::Rng| {
+            [rng.random_range(-2.5..2.5), rng.random_range(-1.5..1.5), rng.random_range(-0.5 * period..0.5 * period)]
+        };
+        let pts: Vec<[f64; 3]> = (0..300).map(|_| sample(&mut rng)).collect();
+        for (id, p) in pts.iter().enumerate() {
+            g.insert(id as u32, p);
+        }
+        for _ in 0..300 {
+            let q = sample(&mut rng);
+            let (_, d) = g.nearest(&q, 1.0, |id| dist(&q, &pts[id as usize])).unwrap();
+            let brute = pts.iter().map(|p| dist(&q, p)).fold(f64::INFINITY, f64::min);
+            assert_eq!(d, brute);
+            let mut near = Vec::new();
+            g.for_each_near(&q, 0.4, |id| {
+                if dist(&q, &pts[id as usize]) <= 0.4 {
+                    near.push(id)
+                }
+            });
+            near.sort();
+            let expect: Vec<u32> = (0..300u32).filter(|&i| dist(&q, &pts[i as usize]) <= 0.4).collect();
+            assert_eq!(near, expect, "each id once, none missed");
         }
     }
 }

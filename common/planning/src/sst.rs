@@ -24,7 +24,7 @@ struct Witness<const NX: usize> {
 #[derive(Debug, Clone)]
 pub struct Sst<const NX: usize, const NU: usize, S: System<NX, NU>> {
     search: Search<NX, NU, S>,
-    /// Active nodes (selection candidates), bucketed by position.
+    /// Active nodes (selection candidates), bucketed by index point.
     active: Grid,
     /// Per tree slot: whether the node is active.
     is_active: Vec<bool>,
@@ -34,10 +34,16 @@ pub struct Sst<const NX: usize, const NU: usize, S: System<NX, NU>> {
 
 impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
     pub fn new(problem: Problem<NX, NU, S>, settings: PlannerSettings) -> Self {
-        let pw = problem.system.position_weight();
-        let (dims, lo, hi) = (problem.world.dims, problem.world.min, problem.world.max);
-        let active = Grid::new(dims, &lo, &hi, problem.sst.selection_radius / pw);
-        let witness_grid = Grid::new(dims, &lo, &hi, problem.sst.pruning_radius / pw);
+        // Both indices bucket the system's index points (position and angle or velocity,
+        // scaled so that Euclidean distances bound the metric): radii are metric radii.
+        let sys = &problem.system;
+        let (lo, hi) = sys.index_bounds(&problem.world.min, &problem.world.max);
+        let grid = |cell: f64| {
+            let dims = Grid::affordable_dims(sys.index_dims(), &lo, &hi, cell);
+            Grid::with_periodic(dims, &lo, &hi, cell, sys.index_periodic())
+        };
+        let active = grid(problem.sst.selection_radius);
+        let witness_grid = grid(problem.sst.pruning_radius);
         let mut sst = Sst {
             search: Search::new(problem, settings),
             active,
@@ -70,7 +76,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
     }
 
     fn activate(&mut self, id: NodeId) {
-        let p = self.system().position(self.tree().state(id));
+        let p = self.system().index_point(self.tree().state(id));
         if self.is_active.len() <= id as usize {
             self.is_active.resize(id as usize + 1, false);
         }
@@ -79,13 +85,13 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
     }
 
     fn deactivate(&mut self, id: NodeId) {
-        let p = self.system().position(self.tree().state(id));
+        let p = self.system().index_point(self.tree().state(id));
         self.is_active[id as usize] = false;
         self.active.remove(id, &p);
     }
 
     fn add_witness(&mut self, state: State<NX>, rep: Option<NodeId>) -> usize {
-        let p = self.system().position(&state);
+        let p = self.system().index_point(&state);
         let w = self.witnesses.len();
         self.witnesses.push(Witness { state, rep });
         self.witness_grid.insert(w as u32, &p);
@@ -96,10 +102,10 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
     fn best_near(&self, target: &State<NX>) -> NodeId {
         let sys = self.system();
         let radius = self.search.problem.sst.selection_radius;
-        let p = sys.position(target);
+        let p = sys.index_point(target);
         let tree = self.tree();
         let mut best: Option<(NodeId, f64)> = None;
-        self.active.for_each_near(&p, radius / sys.position_weight(), |id| {
+        self.active.for_each_near(&p, radius, |id| {
             if sys.distance(tree.state(id), target) <= radius {
                 let c = tree.cost(id);
                 if best.is_none_or(|(_, bc)| c < bc) {
@@ -111,7 +117,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
             Some((id, _)) => id,
             None => {
                 self.active
-                    .nearest(&p, sys.position_weight(), |id| sys.distance(tree.state(id), target))
+                    .nearest(&p, 1.0, |id| sys.distance(tree.state(id), target))
                     .expect("the root is always active")
                     .0
             }
@@ -123,7 +129,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
         let sys = self.system();
         let radius = self.search.problem.sst.pruning_radius;
         let mut best: Option<(usize, f64)> = None;
-        self.witness_grid.for_each_near(&sys.position(x), radius / sys.position_weight(), |w| {
+        self.witness_grid.for_each_near(&sys.index_point(x), radius, |w| {
             let w = w as usize;
             if w < from {
                 return;
