@@ -116,6 +116,56 @@ impl Group {
     }
 }
 
+/// Where group root directories live, and their name before the run id.
+const ROOT_STEM: &str = "/tmp/aura-iox-";
+
+impl Group {
+    /// The group whose root directory is `root` (a name [`Group::for_run`] gave it).
+    pub fn from_root(root: &StdPath) -> Option<Group> {
+        let name = root.file_name()?.to_str()?;
+        let id = u64::from_str_radix(name.strip_prefix("aura-iox-")?, 16).ok()?;
+        Some(Group::for_run(id))
+    }
+
+    /// Removes what groups of this user left behind when their supervisor was killed
+    /// outright: a root directory older than `min_age` whose group has no live node.
+    /// Returns the groups removed. Younger groups are left alone (one may be starting).
+    pub fn sweep_stale(min_age: std::time::Duration) -> Vec<Group> {
+        use std::os::unix::fs::MetadataExt;
+        let stem = StdPath::new(ROOT_STEM);
+        let (Some(dir), Some(prefix)) = (stem.parent(), stem.file_name().and_then(|n| n.to_str())) else {
+            return Vec::new();
+        };
+        // /proc/self belongs to this process's effective user.
+        let Ok(me) = std::fs::metadata("/proc/self").map(|m| m.uid()) else {
+            return Vec::new();
+        };
+        let mut removed = Vec::new();
+        for root in files_with_prefix(dir, prefix) {
+            let Ok(meta) = std::fs::metadata(&root) else { continue };
+            let old = meta.modified().ok().and_then(|m| m.elapsed().ok()).is_some_and(|age| age >= min_age);
+            let Some(group) = Group::from_root(&root) else { continue };
+            if meta.uid() != me || !old {
+                continue;
+            }
+            let Ok(config) = group.config() else { continue };
+            let mut alive = 0;
+            let _ = Node::<ipc::Service>::list(&config, |state| {
+                // Anything not known dead may still be someone's live process.
+                if !matches!(state, NodeState::Dead(_)) {
+                    alive += 1;
+                }
+                CallbackProgression::Continue
+            });
+            if alive == 0 {
+                group.remove_leftovers();
+                removed.push(group);
+            }
+        }
+        removed
+    }
+}
+
 fn files_with_prefix(dir: &StdPath, prefix: &str) -> Vec<PathBuf> {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return Vec::new();

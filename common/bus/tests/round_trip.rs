@@ -57,3 +57,22 @@ fn fixed_and_slice_messages_round_trip_and_leave_nothing_behind() {
     assert!(g.shm_files().is_empty());
     assert!(!g.root.exists());
 }
+
+#[test]
+fn a_stale_group_is_swept_and_a_young_one_is_not() {
+    let stale = group(2);
+    let young = group(3);
+    for g in [&stale, &young] {
+        g.create_root().unwrap();
+        drop(Bus::join(g, Module::Replanner, 1).unwrap());
+        assert!(!g.shm_files().is_empty(), "a group leaves its management segment");
+    }
+    let hour_ago = std::time::SystemTime::now() - std::time::Duration::from_secs(3600);
+    std::fs::File::open(&stale.root).unwrap().set_modified(hour_ago).unwrap();
+    let swept = Group::sweep_stale(std::time::Duration::from_secs(600));
+    assert!(swept.contains(&stale), "{swept:?}");
+    assert!(!swept.contains(&young));
+    assert!(stale.shm_files().is_empty() && !stale.root.exists());
+    assert!(young.root.exists());
+    young.remove_leftovers();
+}

@@ -45,6 +45,12 @@ pub fn launch(scenario_path: &Path, out: Option<&Path>) -> Outcome {
         Ok(s) => s,
         Err(e) => return Outcome::BadScenario(e.to_string()),
     };
+    // Groups whose supervisor was killed outright (SIGKILL) left their root directory and
+    // management segment: remove those of this user that are old and have no live node.
+    let swept = Group::sweep_stale(Duration::from_secs(600));
+    if !swept.is_empty() {
+        tracing::info!(groups = swept.len(), "removed the leftovers of earlier killed groups");
+    }
     let run_id = new_run_id();
     let dir = out
         .map(Path::to_path_buf)
