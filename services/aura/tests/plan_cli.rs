@@ -37,7 +37,8 @@ fn plan_writes_json_and_svg_and_is_deterministic() {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
     let (ja, jb) = (json(&a), json(&b));
-    for field in ["solved", "planner", "scene", "seed", "iterations", "seconds", "first_solution_s", "cost", "cost_at"] {
+    for field in ["solved", "planner", "scene", "seed", "iterations", "seconds", "first_solution_s", "cost", "cost_at"]
+    {
         assert!(ja.get(field).is_some(), "plan.json lacks {field}");
     }
     assert_eq!(ja["solved"], true);
