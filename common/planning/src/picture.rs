@@ -8,6 +8,7 @@ use aura_plot::{Canvas, Rect, Style, TextStyle};
 const MAX_TREE_EDGES: usize = 8_000;
 /// Points drawn per edge of a path (edges are arcs for the car).
 const POINTS_PER_EDGE: usize = 8;
+const TREE_COLOR: &str = "#7aa6d8";
 
 /// A picture being drawn.
 #[derive(Debug)]
@@ -45,18 +46,31 @@ impl Picture {
 
     /// The tree's edges as straight segments between node positions (thinned if large).
     pub fn tree<const NX: usize, const NU: usize, S: System<NX, NU>>(&mut self, system: &S, tree: &Tree<NX, NU>) {
-        let style = Style::stroke("#7aa6d8", 0.5);
-        let stride = tree.len().div_ceil(MAX_TREE_EDGES).max(1);
-        for (k, id) in tree.ids().enumerate() {
-            if k % stride != 0 {
-                continue;
-            }
-            if let Some(p) = tree.node(id).parent {
+        let segments: Vec<_> = tree
+            .ids()
+            .filter_map(|id| {
+                let p = tree.node(id).parent?;
                 let (a, b) = (system.position(tree.state(p)), system.position(tree.state(id)));
-                self.canvas.line((a[0], a[1]), (b[0], b[1]), &style);
-            }
+                Some(((a[0], a[1]), (b[0], b[1])))
+            })
+            .collect();
+        self.segments(&segments, &format!("tree ({} nodes)", tree.len()));
+    }
+
+    /// Tree edges already projected to (x, y) segments (a tree received over the bus).
+    pub fn segments(&mut self, segments: &[((f64, f64), (f64, f64))], label: &str) {
+        let style = Style::stroke(TREE_COLOR, 0.5);
+        let stride = segments.len().div_ceil(MAX_TREE_EDGES).max(1);
+        for (a, b) in segments.iter().step_by(stride) {
+            self.canvas.line(*a, *b, &style);
         }
-        self.legend.push((format!("tree ({} nodes)", tree.len()), "#7aa6d8".into()));
+        self.legend.push((label.to_string(), TREE_COLOR.into()));
+    }
+
+    /// A polyline through (x, y) points.
+    pub fn polyline(&mut self, points: &[(f64, f64)], color: &str, label: &str) {
+        self.canvas.polyline(points, &Style::stroke(color, 2.5));
+        self.legend.push((label.to_string(), color.to_string()));
     }
 
     /// A path through `states`; with `controls`, each edge is drawn as the motion it is.
@@ -83,8 +97,7 @@ impl Picture {
                 }
             }
         }
-        self.canvas.polyline(&points, &Style::stroke(color, 2.5));
-        self.legend.push((label.to_string(), color.to_string()));
+        self.polyline(&points, color, label);
     }
 
     /// A line of text under the scene.

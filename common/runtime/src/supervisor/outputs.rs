@@ -1,8 +1,8 @@
 //! What the supervisor collects during a run and writes into the run directory:
 //! summary.json, trajectory.csv, cycles.csv and picture.svg.
 use aura_bus::*;
-use aura_model::{Obstacle, Scene};
-use aura_plot::{Canvas, Rect, Style, TextStyle};
+use aura_model::{Scene, System, SystemVisitor};
+use aura_planning::picture::Picture;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -123,42 +123,30 @@ pub fn cycles_csv(reports: &[Report], t0_ns: u64) -> String {
 
 /// picture.svg: scene, final tree, first and last planned paths, executed path (x-y view).
 pub fn picture_svg(scene: &Scene, rec: &Recorder) -> String {
-    let w = &scene.world;
-    let mut c = Canvas::new(800.0, 800.0);
-    c.fit_equal(Rect::new(w.min[0], w.min[1], w.max[0], w.max[1]), 20.0);
-    c.rect((w.min[0], w.min[1]), (w.max[0], w.max[1]), &Style::stroke("#444444", 1.0));
-    for o in &w.obstacles {
-        match o {
-            Obstacle::Box { min, max } => c.rect((min[0], min[1]), (max[0], max[1]), &Style::fill("#9a9a9a")),
-            Obstacle::Ball { center, radius } => c.circle((center[0], center[1]), *radius, &Style::fill("#9a9a9a")),
-        }
+    scene.visit(DrawRun { rec })
+}
+
+struct DrawRun<'a> {
+    rec: &'a Recorder,
+}
+
+impl SystemVisitor for DrawRun<'_> {
+    type Output = String;
+    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) -> String {
+        let rec = self.rec;
+        let mut pic = Picture::new(scene, system, 800.0);
+        let segments: Vec<_> = rec.tree.iter().map(|t| ((t.from[0], t.from[1]), (t.to[0], t.to[1]))).collect();
+        pic.segments(&segments, &format!("final tree ({} edges)", segments.len()));
+        let xy = |p: &[[f64; 3]]| p.iter().map(|q| (q[0], q[1])).collect::<Vec<_>>();
+        pic.polyline(&xy(&rec.first_plan), "#e0a030", "first plan (offline)");
+        pic.polyline(&xy(&rec.last_plan), "#30a050", "last plan");
+        let executed: Vec<(f64, f64)> = std::iter::once((scene.start[0], scene.start[1]))
+            .chain(rec.records.values().map(|r| (r.observed.v[0], r.observed.v[1])))
+            .collect();
+        pic.polyline(&executed, "#c03030", "executed (observed states)");
+        pic.caption(&format!("{}: {} cycles", scene.name, rec.records.len()));
+        pic.finish()
     }
-    let tree = Style::stroke("#b8cfe6", 0.5);
-    for t in &rec.tree {
-        c.line((t.from[0], t.from[1]), (t.to[0], t.to[1]), &tree);
-    }
-    let xy = |p: &[[f64; 3]]| p.iter().map(|q| (q[0], q[1])).collect::<Vec<_>>();
-    c.polyline(&xy(&rec.first_plan), &Style::stroke("#e0a030", 2.0));
-    c.polyline(&xy(&rec.last_plan), &Style::stroke("#30a050", 2.0));
-    let executed: Vec<(f64, f64)> = std::iter::once((scene.start[0], scene.start[1]))
-        .chain(rec.records.values().map(|r| (r.observed.v[0], r.observed.v[1])))
-        .collect();
-    c.polyline(&executed, &Style::stroke("#c03030", 2.0));
-    c.circle((scene.goal[0], scene.goal[1]), scene.goal_radius.max(0.05), &Style::stroke("#30a050", 2.0));
-    c.dot((scene.start[0], scene.start[1]), 4.0, &Style::fill("#000000"));
-    // Legend, in pixels at the top left.
-    let legend = [
-        ("#c03030", "executed (observed states)"),
-        ("#e0a030", "first plan (offline)"),
-        ("#30a050", "last plan"),
-        ("#b8cfe6", "final tree"),
-    ];
-    for (i, (color, label)) in legend.iter().enumerate() {
-        let y = 36.0 + 16.0 * i as f64;
-        c.rect_px(Rect::new(28.0, y - 8.0, 44.0, y - 2.0), &Style::fill(color));
-        c.text_px((50.0, y), label, &TextStyle::sized(11.0));
-    }
-    c.finish()
 }
 
 /// Writes summary.json, trajectory.csv, cycles.csv and picture.svg.
