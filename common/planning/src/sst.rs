@@ -106,11 +106,10 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
         let tree = self.tree();
         let mut best: Option<(NodeId, f64)> = None;
         self.active.for_each_near(&p, radius, |id| {
-            if sys.distance(tree.state(id), target) <= radius {
-                let c = tree.cost(id);
-                if best.is_none_or(|(_, bc)| c < bc) {
-                    best = Some((id, c));
-                }
+            // The cost test first: it is a load, the distance two square roots.
+            let c = tree.cost(id);
+            if best.is_none_or(|(_, bc)| c < bc) && sys.distance(tree.state(id), target) <= radius {
+                best = Some((id, c));
             }
         });
         match best {
