@@ -165,7 +165,7 @@ pub struct Hint {
 
 /// One planner's expansion step, split into a read-only proposal (selection, propagation,
 /// validity: the expensive part, run in parallel) and an in-order application.
-pub trait Expand<const NX: usize, const NU: usize, S: System<NX, NU>>: Sync {
+pub trait Expand<const NX: usize, const NU: usize, S: System<NX, NU>>: Sync + Send {
     fn search(&self) -> &Search<NX, NU, S>;
     fn search_mut(&mut self) -> &mut Search<NX, NU, S>;
     /// Selects a node and propagates a random control from it; `None` if the edge is invalid.
@@ -183,6 +183,18 @@ fn iteration_rng(seed: u64, iteration: u64) -> Rng {
 
 /// Runs iterations in batches until the budget is spent.
 pub(crate) fn run<const NX: usize, const NU: usize, S: System<NX, NU>, E: Expand<NX, NU, S>>(
+    e: &mut E,
+    budget: Budget,
+) -> Progress {
+    if e.search().settings.parallel && e.search().settings.batch > 1 && rayon::current_thread_index().is_none() {
+        // Run the whole loop on a pool thread: it then proposes its share of every batch
+        // itself instead of waking the pool for each batch and sleeping.
+        return rayon::scope(|_| run_batches(e, budget));
+    }
+    run_batches(e, budget)
+}
+
+fn run_batches<const NX: usize, const NU: usize, S: System<NX, NU>, E: Expand<NX, NU, S>>(
     e: &mut E,
     budget: Budget,
 ) -> Progress {

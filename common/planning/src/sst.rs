@@ -13,6 +13,9 @@ use crate::tree::{NodeId, Tree};
 use aura_model::rng::Rng;
 use aura_model::{State, System};
 
+/// Up to this many witnesses created earlier in a batch are scanned directly.
+const NEW_WITNESS_SCAN: usize = 64;
+
 /// A witness: a point of the state space and the cheapest node in its δ_s-ball.
 #[derive(Debug, Clone)]
 struct Witness<const NX: usize> {
@@ -145,7 +148,22 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
     /// (`hint`, among the first `known` witnesses): only newer witnesses need a look.
     fn near_witness_now(&self, x: &State<NX>, hint: Option<u32>, known: usize) -> Option<usize> {
         let old = hint.map(|w| (w as usize, self.system().distance(&self.witnesses[w as usize].state, x)));
-        let new = if self.witnesses.len() > known { self.near_witness(x, known) } else { None };
+        let new = match self.witnesses.len() - known {
+            0 => None,
+            // Few witnesses are new in this batch: a scan of them beats a grid query.
+            n if n <= NEW_WITNESS_SCAN => {
+                let sys = self.system();
+                let radius = self.search.problem.sst.pruning_radius;
+                (known..self.witnesses.len())
+                    .map(|w| (w, sys.distance(&self.witnesses[w].state, x)))
+                    .filter(|&(_, d)| d <= radius)
+                    .fold(None, |best: Option<(usize, f64)>, (w, d)| match best {
+                        Some((_, bd)) if bd <= d => best,
+                        _ => Some((w, d)),
+                    })
+            }
+            _ => self.near_witness(x, known),
+        };
         match (old, new) {
             (Some(o), Some(n)) => Some(if n.1 < o.1 { n.0 } else { o.0 }),
             (o, n) => o.or(n).map(|(w, _)| w),
