@@ -33,7 +33,7 @@ fn plan_writes_json_and_svg_and_is_deterministic() {
     let scene = repo().join("config/scenes/neutral/car_two_routes.json");
     let (a, b) = (tmp("a"), tmp("b"));
     for dir in [&a, &b] {
-        let o = plan(&scene, dir, &["--planner", "ao-est", "--iterations", "40000", "--seed", "3"]);
+        let o = plan(&scene, dir, &["--planner", "ao-est", "--iterations", "150000", "--seed", "3"]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
     let (ja, jb) = (json(&a), json(&b));
@@ -44,7 +44,7 @@ fn plan_writes_json_and_svg_and_is_deterministic() {
     assert_eq!(ja["solved"], true);
     assert_eq!(ja["planner"], "ao-est");
     assert_eq!(ja["scene"], "car_two_routes");
-    assert_eq!(ja["iterations"], 40000);
+    assert_eq!(ja["iterations"], 150000);
     let states = ja["states"].as_array().unwrap();
     assert_eq!(states.len(), ja["controls"].as_array().unwrap().len() + 1);
     assert_eq!(ja["states"], jb["states"], "same seed, same path");
