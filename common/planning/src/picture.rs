@@ -10,6 +10,9 @@ const MAX_TREE_EDGES: usize = 8_000;
 const POINTS_PER_EDGE: usize = 8;
 const TREE_COLOR: &str = "#7aa6d8";
 
+/// A line segment between two (x, y) points.
+pub type Segment = ((f64, f64), (f64, f64));
+
 /// A picture being drawn.
 #[derive(Debug)]
 pub struct Picture {
@@ -58,7 +61,7 @@ impl Picture {
     }
 
     /// Tree edges already projected to (x, y) segments (a tree received over the bus).
-    pub fn segments(&mut self, segments: &[((f64, f64), (f64, f64))], label: &str) {
+    pub fn segments(&mut self, segments: &[Segment], label: &str) {
         let style = Style::stroke(TREE_COLOR, 0.5);
         let stride = segments.len().div_ceil(MAX_TREE_EDGES).max(1);
         for (a, b) in segments.iter().step_by(stride) {
