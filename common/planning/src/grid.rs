@@ -1,4 +1,4 @@
-//! A uniform grid over workspace positions: the neighbour index of every planner.
+//! A uniform grid over index points holding item ids: the neighbour index of every planner.
 //!
 //! Why not a kd-tree crate (kiddo, ...): the metrics here are weighted sums of a position
 //! norm and an angle (with SE(2) wrap) or velocity norm, not an L_p norm kd-trees prune
@@ -6,27 +6,14 @@
 //! metric is bounded below by `position_weight · ‖Δpos‖`, so a grid over positions answers
 //! radius and nearest queries exactly with the true metric evaluated on the candidates,
 //! angle wrap included, and is rebuilt in one pass.
-
-/// Most coordinates a grid indexes (the index points of `System`).
-pub const MAX_DIMS: usize = aura_model::system::INDEX_DIMS;
-
-/// Most cells a grid allocates when it may choose how many axes to index.
-pub const MAX_CELLS: usize = 1 << 21;
+use crate::cells::Cells;
+pub use crate::cells::{MAX_CELLS, MAX_DIMS};
 
 /// Item ids bucketed by the grid cell of their point.
 #[derive(Debug, Clone)]
 pub struct Grid {
-    dims: usize,
-    min: [f64; MAX_DIMS],
-    /// Cell side per axis (a periodic axis divides its period into whole cells).
-    cell: [f64; MAX_DIMS],
-    /// The smallest side: what the ring search's distance bound uses.
-    min_cell: f64,
-    counts: [usize; MAX_DIMS],
-    /// Index step per axis in `cells`.
-    strides: [usize; MAX_DIMS],
-    periodic: [bool; MAX_DIMS],
-    cells: Vec<Vec<u32>>,
+    cells: Cells,
+    items: Vec<Vec<u32>>,
     len: usize,
 }
 
@@ -38,54 +25,20 @@ impl Grid {
         Self::with_periodic(dims, min, max, cell, [false; MAX_DIMS])
     }
 
-    /// The most leading axes (at most `dims`) a grid of side `cell` over [`min`, `max`]
-    /// can index within [`MAX_CELLS`] cells: extra axes only sharpen the search, so a grid
-    /// may drop trailing ones and stay exact.
+    /// See [`Cells::affordable_dims`].
     pub fn affordable_dims(dims: usize, min: &[f64], max: &[f64], cell: f64) -> usize {
-        let mut total = 1usize;
-        for i in 0..dims {
-            total = total.saturating_mul((((max[i] - min[i]) / cell).ceil() as usize).max(1));
-            if total > MAX_CELLS {
-                return i.max(1);
-            }
-        }
-        dims
+        Cells::affordable_dims(dims, min, max, cell)
     }
 
     /// As [`Grid::new`], where an axis marked periodic wraps around: [`min`, `max`) is
     /// one period, and distances along it are taken the short way round.
     pub fn with_periodic(dims: usize, min: &[f64], max: &[f64], cell: f64, periodic: [bool; MAX_DIMS]) -> Self {
-        assert!(cell > 0.0 && (1..=MAX_DIMS).contains(&dims));
-        let mut counts = [1usize; MAX_DIMS];
-        let mut lo = [0.0; MAX_DIMS];
-        let mut side = [cell; MAX_DIMS];
-        let mut periodic_axes = [false; MAX_DIMS];
-        for i in 0..dims {
-            lo[i] = min[i];
-            counts[i] = (((max[i] - min[i]) / cell).ceil() as usize).max(1);
-            if periodic[i] {
-                periodic_axes[i] = true;
-                side[i] = (max[i] - min[i]) / counts[i] as f64;
-            }
-        }
-        let min_cell = side[..dims].iter().copied().fold(f64::INFINITY, f64::min);
-        let mut strides = [0usize; MAX_DIMS];
-        let mut total = 1;
-        for i in 0..MAX_DIMS {
-            strides[i] = total;
-            total *= counts[i];
-        }
-        Grid {
-            dims,
-            min: lo,
-            cell: side,
-            min_cell,
-            counts,
-            strides,
-            periodic: periodic_axes,
-            cells: vec![Vec::new(); total],
-            len: 0,
-        }
+        Self::from_cells(Cells::new(dims, min, max, cell, periodic))
+    }
+
+    /// An empty grid over the given cells.
+    pub fn from_cells(cells: Cells) -> Self {
+        Grid { items: vec![Vec::new(); cells.count()], cells, len: 0 }
     }
 
     pub fn len(&self) -> usize {
@@ -98,110 +51,37 @@ impl Grid {
 
     /// Empties every cell, keeping the allocation.
     pub fn clear(&mut self) {
-        for c in &mut self.cells {
+        for c in &mut self.items {
             c.clear();
         }
         self.len = 0;
     }
 
-    /// The unclamped, unwrapped cell index of `v` along axis `i`.
-    #[inline]
-    fn raw(&self, i: usize, v: f64) -> isize {
-        ((v - self.min[i]) / self.cell[i]).floor() as isize
-    }
-
-    /// The cell index along axis `i`: wrapped on a periodic axis, else clamped.
-    #[inline]
-    fn fold(&self, i: usize, k: isize) -> usize {
-        let n = self.counts[i] as isize;
-        if self.periodic[i] {
-            k.rem_euclid(n) as usize
-        } else {
-            k.clamp(0, n - 1) as usize
-        }
-    }
-
-    #[inline]
-    fn coords(&self, p: &[f64]) -> [usize; MAX_DIMS] {
-        let mut c = [0usize; MAX_DIMS];
-        for i in 0..self.dims {
-            c[i] = self.fold(i, self.raw(i, p[i]));
-        }
-        c
-    }
-
-    #[inline]
-    fn index(&self, c: [usize; MAX_DIMS]) -> usize {
-        (0..self.dims).map(|i| c[i] * self.strides[i]).sum()
-    }
-
     /// The index of the cell holding point `p`.
     #[inline]
     pub fn cell_of(&self, p: &[f64]) -> usize {
-        self.index(self.coords(p))
+        self.cells.cell_of(p)
     }
 
     pub fn insert(&mut self, id: u32, p: &[f64]) {
-        let i = self.cell_of(p);
-        self.cells[i].push(id);
+        let i = self.cells.cell_of(p);
+        self.items[i].push(id);
         self.len += 1;
     }
 
     /// Removes `id`, which must have been inserted at `p`.
     pub fn remove(&mut self, id: u32, p: &[f64]) {
-        let i = self.cell_of(p);
-        let cell = &mut self.cells[i];
+        let cell = &mut self.items[self.cells.cell_of(p)];
         let at = cell.iter().position(|&x| x == id).expect("removing an id that is not in the grid");
         cell.remove(at); // keep insertion order: iteration order stays deterministic
         self.len -= 1;
-    }
-
-    /// The cell indices along axis `i` that meet [v - r, v + r], each once.
-    #[inline]
-    fn span(&self, i: usize, v: f64, r: f64) -> (isize, isize) {
-        if i >= self.dims {
-            return (0, 0);
-        }
-        let (a, b) = (self.raw(i, v - r), self.raw(i, v + r));
-        let n = self.counts[i] as isize;
-        if self.periodic[i] {
-            if b - a + 1 >= n {
-                (0, n - 1)
-            } else {
-                (a, b)
-            }
-        } else {
-            (a.clamp(0, n - 1), b.clamp(0, n - 1))
-        }
     }
 
     /// Calls `f` for every id whose cell meets the box of half-width `r` around `p`
     /// (a superset of the ids within distance `r`), each once.
     #[inline]
     pub fn for_each_near(&self, p: &[f64], r: f64, mut f: impl FnMut(u32)) {
-        let s: [(isize, isize); MAX_DIMS] = std::array::from_fn(|i| self.span(i, p.get(i).copied().unwrap_or(0.0), r));
-        // An odometer over the outer axes; the innermost axis is a contiguous run.
-        let mut at: [isize; MAX_DIMS] = std::array::from_fn(|i| s[i].0);
-        loop {
-            let row: usize = (1..self.dims).map(|i| self.fold(i, at[i]) * self.strides[i]).sum();
-            for x in s[0].0..=s[0].1 {
-                for &id in &self.cells[row + self.fold(0, x)] {
-                    f(id);
-                }
-            }
-            let mut i = 1;
-            loop {
-                if i >= self.dims {
-                    return;
-                }
-                if at[i] < s[i].1 {
-                    at[i] += 1;
-                    break;
-                }
-                at[i] = s[i].0;
-                i += 1;
-            }
-        }
+        self.cells.for_each_near(p, r, |c| self.items[c].iter().for_each(|&id| f(id)));
     }
 
     /// The id minimising `dist`, searching rings of cells outwards from `p` until no
@@ -211,81 +91,14 @@ impl Grid {
         if self.len == 0 {
             return None;
         }
-        let c = self.coords(p);
-        let max_ring = (0..self.dims)
-            .map(|i| if self.periodic[i] { self.counts[i] / 2 } else { c[i].max(self.counts[i] - 1 - c[i]) })
-            .max()
-            .unwrap_or(0);
-        let mut best: Option<(u32, f64)> = None;
-        for ring in 0..=max_ring {
-            // A cell `ring` steps away is at least `ring - 1` cell widths from `p`, which
-            // lies somewhere inside its own cell.
-            if let Some((_, d)) = best {
-                if ring > 0 && d <= weight * self.min_cell * (ring - 1) as f64 {
-                    break;
-                }
-            }
-            self.for_each_in_ring(c, ring, |id| {
+        self.cells.nearest(p, weight, |c, best| {
+            for &id in &self.items[c] {
                 let d = dist(id);
                 if best.is_none_or(|(_, b)| d < b) {
-                    best = Some((id, d));
-                }
-            });
-        }
-        best
-    }
-
-    /// The cells along axis `i` at (wrapped) index distance at most `r` from `c`, each once,
-    /// with that distance.
-    fn ring_axis(&self, i: usize, c: usize, r: usize) -> Vec<(usize, usize)> {
-        let n = self.counts[i];
-        if i >= self.dims {
-            return vec![(0, 0)];
-        }
-        if self.periodic[i] {
-            if 2 * r + 1 >= n {
-                (0..n)
-                    .map(|k| {
-                        let d = k.abs_diff(c);
-                        (k, d.min(n - d))
-                    })
-                    .filter(|&(_, d)| d <= r)
-                    .collect()
-            } else {
-                (-(r as isize)..=r as isize).map(|o| (self.fold(i, c as isize + o), o.unsigned_abs())).collect()
-            }
-        } else {
-            (c.saturating_sub(r)..=(c + r).min(n - 1)).map(|k| (k, k.abs_diff(c))).collect()
-        }
-    }
-
-    /// Visits the cells at Chebyshev distance exactly `ring` from cell `c`.
-    fn for_each_in_ring(&self, c: [usize; MAX_DIMS], ring: usize, mut f: impl FnMut(u32)) {
-        let axes: [Vec<(usize, usize)>; MAX_DIMS] = std::array::from_fn(|i| self.ring_axis(i, c[i], ring));
-        let mut at = [0usize; MAX_DIMS];
-        loop {
-            let outer = (1..self.dims).map(|i| axes[i][at[i]].1).max().unwrap_or(0);
-            let row: usize = (1..self.dims).map(|i| axes[i][at[i]].0 * self.strides[i]).sum();
-            for &(x, dx) in &axes[0] {
-                if outer.max(dx) == ring {
-                    for &id in &self.cells[row + x] {
-                        f(id);
-                    }
+                    *best = Some((id, d));
                 }
             }
-            let mut i = 1;
-            loop {
-                if i >= self.dims {
-                    return;
-                }
-                if at[i] + 1 < axes[i].len() {
-                    at[i] += 1;
-                    break;
-                }
-                at[i] = 0;
-                i += 1;
-            }
-        }
+        })
     }
 }
 

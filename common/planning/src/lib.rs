@@ -7,6 +7,8 @@
 
 pub mod ao_est;
 pub mod ao_rrt;
+mod best_near;
+pub mod cells;
 mod core;
 pub mod grid;
 pub mod picture;

@@ -4,6 +4,8 @@
 //! radius δ_s whose representative is the cheapest node seen in its region. A replaced
 //! representative becomes inactive and dead leaves are removed in a cascade (OMPL's
 //! control::SST never deactivates, so its pruning never runs).
+use crate::best_near::BestNearIndex;
+use crate::cells::Cells;
 use crate::core::PlannerCore;
 use crate::grid::Grid;
 use crate::planner::{PlannerKind, PlannerSettings};
@@ -27,8 +29,8 @@ struct Witness<const NX: usize> {
 #[derive(Debug, Clone)]
 pub struct Sst<const NX: usize, const NU: usize, S: System<NX, NU>> {
     search: Search<NX, NU, S>,
-    /// Active nodes (selection candidates), bucketed by index point.
-    active: Grid,
+    /// Active nodes (selection candidates) with their costs, bucketed by index point.
+    active: BestNearIndex<NX>,
     /// Per tree slot: whether the node is active.
     is_active: Vec<bool>,
     witnesses: Vec<Witness<NX>>,
@@ -41,12 +43,12 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
         // scaled so that Euclidean distances bound the metric): radii are metric radii.
         let sys = &problem.system;
         let (lo, hi) = sys.index_bounds(&problem.world.min, &problem.world.max);
-        let grid = |cell: f64| {
-            let dims = Grid::affordable_dims(sys.index_dims(), &lo, &hi, cell);
-            Grid::with_periodic(dims, &lo, &hi, cell, sys.index_periodic())
+        let cells = |cell: f64| {
+            let dims = Cells::affordable_dims(sys.index_dims(), &lo, &hi, cell);
+            Cells::new(dims, &lo, &hi, cell, sys.index_periodic())
         };
-        let active = grid(problem.sst.selection_radius);
-        let witness_grid = grid(problem.sst.pruning_radius);
+        let active = BestNearIndex::new(cells(problem.sst.selection_radius));
+        let witness_grid = Grid::from_cells(cells(problem.sst.pruning_radius));
         let mut sst = Sst {
             search: Search::new(problem, settings),
             active,
@@ -84,7 +86,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
             self.is_active.resize(id as usize + 1, false);
         }
         self.is_active[id as usize] = true;
-        self.active.insert(id, &p);
+        self.active.insert(id, &p, self.tree().cost(id), *self.tree().state(id));
     }
 
     fn deactivate(&mut self, id: NodeId) {
@@ -106,23 +108,10 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
         let sys = self.system();
         let radius = self.search.problem.sst.selection_radius;
         let p = sys.index_point(target);
-        let tree = self.tree();
-        let mut best: Option<(NodeId, f64)> = None;
-        self.active.for_each_near(&p, radius, |id| {
-            // The cost test first: it is a load, the distance two square roots.
-            let c = tree.cost(id);
-            if best.is_none_or(|(_, bc)| c < bc) && sys.distance(tree.state(id), target) <= radius {
-                best = Some((id, c));
-            }
-        });
-        match best {
+        let distance = |s: &State<NX>| sys.distance(s, target);
+        match self.active.best_near(&p, radius, distance) {
             Some((id, _)) => id,
-            None => {
-                self.active
-                    .nearest(&p, 1.0, |id| sys.distance(tree.state(id), target))
-                    .expect("the root is always active")
-                    .0
-            }
+            None => self.active.nearest(&p, 1.0, distance).expect("the root is always active").0,
         }
     }
 
