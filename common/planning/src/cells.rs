@@ -124,17 +124,49 @@ impl Cells {
         }
     }
 
-    /// Calls `f` with every cell that meets the box of half-width `r` around `p`, each once,
+    /// How far `v` lies from cell `x` along axis `i` (0 inside it). Border cells reach to
+    /// infinity, as they hold the points clamped into them; a periodic axis wraps.
+    #[inline]
+    fn gap(&self, i: usize, x: usize, v: f64) -> f64 {
+        if i >= self.dims {
+            return 0.0;
+        }
+        let side = self.cell[i];
+        let lo = self.min[i] + x as f64 * side;
+        if self.periodic[i] {
+            let period = side * self.counts[i] as f64;
+            let off = (v - lo - 0.5 * side).rem_euclid(period);
+            return (off.min(period - off) - 0.5 * side).max(0.0);
+        }
+        let below = if x == 0 { 0.0 } else { lo - v };
+        let above = if x + 1 == self.counts[i] { 0.0 } else { v - lo - side };
+        below.max(above).max(0.0)
+    }
+
+    /// Calls `f` with every cell that meets the ball of radius `r` around `p`, each once,
     /// in a fixed order (the first axis innermost).
     #[inline]
     pub fn for_each_near(&self, p: &[f64], r: f64, mut f: impl FnMut(usize)) {
-        let s: [(isize, isize); MAX_DIMS] = std::array::from_fn(|i| self.span(i, p.get(i).copied().unwrap_or(0.0), r));
+        let v = |i: usize| p.get(i).copied().unwrap_or(0.0);
+        let s: [(isize, isize); MAX_DIMS] = std::array::from_fn(|i| self.span(i, v(i), r));
+        let r2 = r * r;
         // An odometer over the outer axes; the innermost axis is a contiguous run.
         let mut at: [isize; MAX_DIMS] = std::array::from_fn(|i| s[i].0);
         loop {
-            let row: usize = (1..self.dims).map(|i| self.fold(i, at[i]) * self.strides[i]).sum();
-            for x in s[0].0..=s[0].1 {
-                f(row + self.fold(0, x));
+            let mut row = 0;
+            let mut outer2 = 0.0;
+            for i in 1..self.dims {
+                let x = self.fold(i, at[i]);
+                row += x * self.strides[i];
+                outer2 += self.gap(i, x, v(i)).powi(2);
+            }
+            if outer2 <= r2 {
+                for x in s[0].0..=s[0].1 {
+                    let x = self.fold(0, x);
+                    if outer2 + self.gap(0, x, v(0)).powi(2) <= r2 {
+                        f(row + x);
+                    }
+                }
             }
             let mut i = 1;
             loop {
@@ -149,6 +181,12 @@ impl Cells {
                 i += 1;
             }
         }
+    }
+
+    /// The squared distance from `p` to cell `c` (as [`Cells::cell_of`] numbers it).
+    #[inline]
+    fn gap2(&self, c: usize, p: &[f64]) -> f64 {
+        (0..self.dims).map(|i| self.gap(i, (c / self.strides[i]) % self.counts[i], p[i]).powi(2)).sum()
     }
 
     /// A nearest-item search: `scan` looks at the items of one cell and keeps the best
@@ -175,7 +213,12 @@ impl Cells {
                     break;
                 }
             }
-            self.for_each_in_ring(c, ring, |cell| scan(cell, &mut best));
+            self.for_each_in_ring(c, ring, |cell| {
+                // Skip a cell that cannot hold anything closer than the best so far.
+                if best.as_ref().is_none_or(|(_, d)| (d / weight).powi(2) > self.gap2(cell, p)) {
+                    scan(cell, &mut best)
+                }
+            });
         }
         best
     }

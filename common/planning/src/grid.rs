@@ -9,15 +9,22 @@
 use crate::cells::Cells;
 pub use crate::cells::{MAX_CELLS, MAX_DIMS};
 
-/// Item ids bucketed by the grid cell of their point.
+/// Items (ids, or ids with data a query reads) bucketed by the grid cell of their point.
 #[derive(Debug, Clone)]
-pub struct Grid {
+pub struct Grid<T = u32> {
     cells: Cells,
-    items: Vec<Vec<u32>>,
+    items: Vec<Vec<T>>,
     len: usize,
 }
 
-impl Grid {
+impl Grid<u32> {
+    /// Removes `id`, which must have been inserted at `p`.
+    pub fn remove(&mut self, id: u32, p: &[f64]) {
+        self.remove_where(p, |&x| x == id);
+    }
+}
+
+impl<T: Copy> Grid<T> {
     /// A grid over the box [`min`, `max`] in the first `dims` coordinates with cells of
     /// side `cell`. Points outside the box are clamped into its border cells, which keeps
     /// every query exact.
@@ -63,39 +70,39 @@ impl Grid {
         self.cells.cell_of(p)
     }
 
-    pub fn insert(&mut self, id: u32, p: &[f64]) {
+    pub fn insert(&mut self, item: T, p: &[f64]) {
         let i = self.cells.cell_of(p);
-        self.items[i].push(id);
+        self.items[i].push(item);
         self.len += 1;
     }
 
-    /// Removes `id`, which must have been inserted at `p`.
-    pub fn remove(&mut self, id: u32, p: &[f64]) {
+    /// Removes the first item `is` accepts in the cell of `p`, which must hold one.
+    pub fn remove_where(&mut self, p: &[f64], is: impl Fn(&T) -> bool) {
         let cell = &mut self.items[self.cells.cell_of(p)];
-        let at = cell.iter().position(|&x| x == id).expect("removing an id that is not in the grid");
+        let at = cell.iter().position(is).expect("removing an item that is not in the grid");
         cell.remove(at); // keep insertion order: iteration order stays deterministic
         self.len -= 1;
     }
 
-    /// Calls `f` for every id whose cell meets the box of half-width `r` around `p`
-    /// (a superset of the ids within distance `r`), each once.
+    /// Calls `f` for every item whose cell meets the ball of radius `r` around `p` (a
+    /// superset of the items within distance `r`), each once.
     #[inline]
-    pub fn for_each_near(&self, p: &[f64], r: f64, mut f: impl FnMut(u32)) {
-        self.cells.for_each_near(p, r, |c| self.items[c].iter().for_each(|&id| f(id)));
+    pub fn for_each_near(&self, p: &[f64], r: f64, mut f: impl FnMut(T)) {
+        self.cells.for_each_near(p, r, |c| self.items[c].iter().for_each(|&item| f(item)));
     }
 
-    /// The id minimising `dist`, searching rings of cells outwards from `p` until no
+    /// The item minimising `dist`, searching rings of cells outwards from `p` until no
     /// unvisited cell can hold anything closer. `weight` must satisfy
-    /// `dist(id) >= weight · ‖p - point(id)‖` for every id (periodic axes the short way).
-    pub fn nearest(&self, p: &[f64], weight: f64, mut dist: impl FnMut(u32) -> f64) -> Option<(u32, f64)> {
+    /// `dist(item) >= weight · ‖p - point(item)‖` for every item (periodic axes the short way).
+    pub fn nearest(&self, p: &[f64], weight: f64, mut dist: impl FnMut(T) -> f64) -> Option<(T, f64)> {
         if self.len == 0 {
             return None;
         }
         self.cells.nearest(p, weight, |c, best| {
-            for &id in &self.items[c] {
-                let d = dist(id);
-                if best.is_none_or(|(_, b)| d < b) {
-                    *best = Some((id, d));
+            for &item in &self.items[c] {
+                let d = dist(item);
+                if best.as_ref().is_none_or(|(_, b)| d < *b) {
+                    *best = Some((item, d));
                 }
             }
         })

@@ -7,7 +7,6 @@
 
 pub mod ao_est;
 pub mod ao_rrt;
-mod best_near;
 pub mod cells;
 mod core;
 pub mod grid;
@@ -17,6 +16,7 @@ pub mod problem;
 mod prune;
 pub mod record;
 mod search;
+mod state_index;
 pub mod sst;
 pub mod tree;
 

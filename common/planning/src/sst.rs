@@ -4,13 +4,13 @@
 //! radius δ_s whose representative is the cheapest node seen in its region. A replaced
 //! representative becomes inactive and dead leaves are removed in a cascade (OMPL's
 //! control::SST never deactivates, so its pruning never runs).
-use crate::best_near::BestNearIndex;
 use crate::cells::Cells;
 use crate::core::PlannerCore;
-use crate::grid::Grid;
 use crate::planner::{PlannerKind, PlannerSettings};
 use crate::problem::Problem;
+use crate::grid::Grid;
 use crate::search::{Expand, Hint, Proposal, Search};
+use crate::state_index::StateIndex;
 use crate::tree::{NodeId, Tree};
 use aura_model::rng::Rng;
 use aura_model::{State, System};
@@ -30,11 +30,12 @@ struct Witness<const NX: usize> {
 pub struct Sst<const NX: usize, const NU: usize, S: System<NX, NU>> {
     search: Search<NX, NU, S>,
     /// Active nodes (selection candidates) with their costs, bucketed by index point.
-    active: BestNearIndex<NX>,
+    active: StateIndex<NX>,
     /// Per tree slot: whether the node is active.
     is_active: Vec<bool>,
     witnesses: Vec<Witness<NX>>,
-    witness_grid: Grid,
+    /// Witness numbers with their states (inline: a query reads them all).
+    witness_grid: Grid<(u32, State<NX>)>,
 }
 
 impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
@@ -47,7 +48,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
             let dims = Cells::affordable_dims(sys.index_dims(), &lo, &hi, cell);
             Cells::new(dims, &lo, &hi, cell, sys.index_periodic())
         };
-        let active = BestNearIndex::new(cells(problem.sst.selection_radius));
+        let active = StateIndex::new(cells(problem.sst.selection_radius));
         let witness_grid = Grid::from_cells(cells(problem.sst.pruning_radius));
         let mut sst = Sst {
             search: Search::new(problem, settings),
@@ -99,7 +100,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
         let p = self.system().index_point(&state);
         let w = self.witnesses.len();
         self.witnesses.push(Witness { state, rep });
-        self.witness_grid.insert(w as u32, &p);
+        self.witness_grid.insert((w as u32, state), &p);
         w
     }
 
@@ -120,12 +121,12 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
         let sys = self.system();
         let radius = self.search.problem.sst.pruning_radius;
         let mut best: Option<(usize, f64)> = None;
-        self.witness_grid.for_each_near(&sys.index_point(x), radius, |w| {
+        self.witness_grid.for_each_near(&sys.index_point(x), radius, |(w, state)| {
             let w = w as usize;
             if w < from {
                 return;
             }
-            let d = sys.distance(&self.witnesses[w].state, x);
+            let d = sys.distance(&state, x);
             if d <= radius && best.is_none_or(|(bw, bd)| d < bd || (d == bd && w < bw)) {
                 best = Some((w, d));
             }

@@ -23,21 +23,17 @@ impl<const NX: usize> Bucket<NX> {
     }
 }
 
-/// Active node ids with their cost and state, bucketed by the cell of their index point.
+/// Node ids with their cost and state, bucketed by the cell of their index point.
 #[derive(Debug, Clone)]
-pub struct BestNearIndex<const NX: usize> {
+pub struct StateIndex<const NX: usize> {
     cells: Cells,
     buckets: Vec<Bucket<NX>>,
     len: usize,
 }
 
-impl<const NX: usize> BestNearIndex<NX> {
+impl<const NX: usize> StateIndex<NX> {
     pub fn new(cells: Cells) -> Self {
-        BestNearIndex { buckets: vec![Bucket::new(); cells.count()], cells, len: 0 }
-    }
-
-    pub fn len(&self) -> usize {
-        self.len
+        StateIndex { buckets: vec![Bucket::new(); cells.count()], cells, len: 0 }
     }
 
     /// Empties every bucket, keeping the allocation.
@@ -50,8 +46,8 @@ impl<const NX: usize> BestNearIndex<NX> {
         self.len = 0;
     }
 
-    /// Adds node `id` with its index point, cost and state. Costs must stay as given until
-    /// the node is removed (SST never rewires; re-rooting rebuilds the index).
+    /// Adds `id` with its index point, cost and state. Costs must stay as given until
+    /// it is removed (SST never rewires; re-rooting rebuilds the index).
     pub fn insert(&mut self, id: u32, point: &[f64], cost: f64, state: State<NX>) {
         let b = &mut self.buckets[self.cells.cell_of(point)];
         b.costs.push(cost);
@@ -87,7 +83,7 @@ impl<const NX: usize> BestNearIndex<NX> {
         best
     }
 
-    /// The node minimising `distance`, which must be at least `weight` times the Euclidean
+    /// The item minimising `distance`, which must be at least `weight` times the Euclidean
     /// distance of index points.
     pub fn nearest(&self, p: &[f64], weight: f64, distance: impl Fn(&State<NX>) -> f64) -> Option<(u32, f64)> {
         if self.len == 0 {
@@ -117,7 +113,7 @@ mod tests {
     fn matches_brute_force() {
         let (min, max) = ([-3.0, -3.0, 0.0], [3.0, 3.0, 3.0]);
         let cells = Cells::new(3, &min, &max, 0.5, [false; MAX_DIMS]);
-        let mut index = BestNearIndex::<6>::new(cells);
+        let mut index = StateIndex::<6>::new(cells);
         let mut rng = stream(21, 0);
         let mut rng2 = stream(21, 1);
         let mut sample = || {
@@ -131,7 +127,7 @@ mod tests {
         for id in (0..2000).step_by(5) {
             index.remove(id as u32, &items[id].0.as_slice()[..3]);
         }
-        assert_eq!(index.len(), 1600);
+        assert_eq!(index.len, 1600);
         let live = || (0..2000usize).filter(|id| id % 5 != 0);
         for _ in 0..200 {
             let q = sample();
