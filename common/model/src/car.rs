@@ -119,6 +119,10 @@ impl System<3, 2> for KinematicCar {
         ([p * lo[0], p * lo[1], -a * pi, 0.0, 0.0, 0.0], [p * hi[0], p * hi[1], a * pi, 0.0, 0.0, 0.0])
     }
 
+    fn index_groups(&self) -> [u8; INDEX_DIMS] {
+        [0, 0, 1, 1, 1, 1]
+    }
+
     fn index_periodic(&self) -> [bool; INDEX_DIMS] {
         [false, false, true, false, false, false]
     }

@@ -87,6 +87,10 @@ impl System<6, 3> for DoubleIntegrator {
         3
     }
 
+    fn index_groups(&self) -> [u8; crate::system::INDEX_DIMS] {
+        [0, 0, 0, 1, 1, 1]
+    }
+
     fn index_bounds(&self, lo: &[f64; 3], hi: &[f64; 3]) -> (IndexPoint, IndexPoint) {
         let (p, v, [vl, vh]) = (self.position_weight, self.velocity_weight, self.velocity);
         (

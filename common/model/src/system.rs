@@ -61,6 +61,14 @@ pub trait System<const NX: usize, const NU: usize>: Clone + Send + Sync + std::f
     /// axis spans exactly one period.
     fn index_bounds(&self, lo: &[f64; 3], hi: &[f64; 3]) -> (IndexPoint, IndexPoint);
 
+    /// A group number per index axis such that `distance(a, b)` is at least the sum over
+    /// groups of the Euclidean norm of the index-point differences in each group (a
+    /// stronger bound than the one in [`System::index_point`]: the double integrator's
+    /// metric is exactly its position norm plus its velocity norm). One group by default.
+    fn index_groups(&self) -> [u8; INDEX_DIMS] {
+        [0; INDEX_DIMS]
+    }
+
     /// Which index axes wrap around (an angle).
     fn index_periodic(&self) -> [bool; INDEX_DIMS] {
         [false; INDEX_DIMS]
@@ -131,12 +139,12 @@ pub(crate) mod testing {
     pub fn index_bound_holds<const NX: usize, const NU: usize, S: System<NX, NU>>(s: &S, lo: &[f64; 3], hi: &[f64; 3]) {
         let mut r = crate::rng::stream(21, 0);
         let (ilo, ihi) = s.index_bounds(lo, hi);
-        let per = s.index_periodic();
+        let (per, groups) = (s.index_periodic(), s.index_groups());
         for _ in 0..2000 {
             let (a, b) = (s.sample_state(&mut r, lo, hi), s.sample_state(&mut r, lo, hi));
             let (pa, pb) = (s.index_point(&a), s.index_point(&b));
-            let mut d2 = 0.0;
-            for i in 0..s.index_dims() {
+            let mut per_group = [0.0; INDEX_DIMS];
+            for i in 0..INDEX_DIMS {
                 assert!(pa[i] >= ilo[i] - 1e-12 && pa[i] <= ihi[i] + 1e-12, "axis {i} out of the index bounds");
                 let mut d = (pa[i] - pb[i]).abs();
                 if per[i] {
@@ -144,9 +152,11 @@ pub(crate) mod testing {
                     d = d.rem_euclid(period);
                     d = d.min(period - d);
                 }
-                d2 += d * d;
+                per_group[groups[i] as usize] += d * d;
             }
-            assert!(s.distance(&a, &b) >= d2.sqrt() - 1e-12);
+            // The group bound is the stronger one (it implies the Euclidean bound).
+            let bound: f64 = per_group.iter().map(|s| s.sqrt()).sum();
+            assert!(s.distance(&a, &b) >= bound - 1e-12, "distance below the sum of group norms");
         }
     }
 

@@ -67,6 +67,11 @@ impl Cells {
         dims
     }
 
+    /// How many leading axes are cut into cells.
+    pub fn dims(&self) -> usize {
+        self.dims
+    }
+
     /// How many cells there are.
     pub fn count(&self) -> usize {
         self.total
@@ -147,6 +152,12 @@ impl Cells {
     /// in a fixed order (the first axis innermost).
     #[inline]
     pub fn for_each_near(&self, p: &[f64], r: f64, mut f: impl FnMut(usize)) {
+        self.for_each_near_with_gap(p, r, |c, _| f(c));
+    }
+
+    /// As [`Cells::for_each_near`], also giving the Euclidean distance from `p` to each cell.
+    #[inline]
+    pub fn for_each_near_with_gap(&self, p: &[f64], r: f64, mut f: impl FnMut(usize, f64)) {
         let v = |i: usize| p.get(i).copied().unwrap_or(0.0);
         let s: [(isize, isize); MAX_DIMS] = std::array::from_fn(|i| self.span(i, v(i), r));
         let r2 = r * r;
@@ -163,8 +174,9 @@ impl Cells {
             if outer2 <= r2 {
                 for x in s[0].0..=s[0].1 {
                     let x = self.fold(0, x);
-                    if outer2 + self.gap(0, x, v(0)).powi(2) <= r2 {
-                        f(row + x);
+                    let gap2 = outer2 + self.gap(0, x, v(0)).powi(2);
+                    if gap2 <= r2 {
+                        f(row + x, gap2.sqrt());
                     }
                 }
             }
@@ -189,15 +201,15 @@ impl Cells {
         (0..self.dims).map(|i| self.gap(i, (c / self.strides[i]) % self.counts[i], p[i]).powi(2)).sum()
     }
 
-    /// A nearest-item search: `scan` looks at the items of one cell and keeps the best
-    /// `(item, distance)` so far; cells are visited in rings outwards from `p` until no
+    /// A nearest-item search: `scan` looks at the items of one cell (given with its
+    /// Euclidean distance from `p`) and keeps the best `(item, distance)` so far; cells are visited in rings outwards from `p` until no
     /// unvisited cell can hold anything closer. Distances must satisfy
     /// `distance >= weight · ‖p - point‖` (periodic axes the short way).
     pub fn nearest<T>(
         &self,
         p: &[f64],
         weight: f64,
-        mut scan: impl FnMut(usize, &mut Option<(T, f64)>),
+        mut scan: impl FnMut(usize, f64, &mut Option<(T, f64)>),
     ) -> Option<(T, f64)> {
         let c = self.coords(p);
         let max_ring = (0..self.dims)
@@ -215,8 +227,9 @@ impl Cells {
             }
             self.for_each_in_ring(c, ring, |cell| {
                 // Skip a cell that cannot hold anything closer than the best so far.
-                if best.as_ref().is_none_or(|(_, d)| (d / weight).powi(2) > self.gap2(cell, p)) {
-                    scan(cell, &mut best)
+                let gap2 = self.gap2(cell, p);
+                if best.as_ref().is_none_or(|(_, d)| (d / weight).powi(2) > gap2) {
+                    scan(cell, gap2.sqrt(), &mut best)
                 }
             });
         }

@@ -98,7 +98,7 @@ impl<T: Copy> Grid<T> {
         if self.len == 0 {
             return None;
         }
-        self.cells.nearest(p, weight, |c, best| {
+        self.cells.nearest(p, weight, |c, _, best| {
             for &item in &self.items[c] {
                 let d = dist(item);
                 if best.as_ref().is_none_or(|(_, b)| d < *b) {

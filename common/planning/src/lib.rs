@@ -16,8 +16,8 @@ pub mod problem;
 mod prune;
 pub mod record;
 mod search;
-mod state_index;
 pub mod sst;
+mod state_index;
 pub mod tree;
 
 #[cfg(test)]

@@ -6,9 +6,9 @@
 //! control::SST never deactivates, so its pruning never runs).
 use crate::cells::Cells;
 use crate::core::PlannerCore;
+use crate::grid::Grid;
 use crate::planner::{PlannerKind, PlannerSettings};
 use crate::problem::Problem;
-use crate::grid::Grid;
 use crate::search::{Expand, Hint, Proposal, Search};
 use crate::state_index::StateIndex;
 use crate::tree::{NodeId, Tree};
@@ -48,7 +48,8 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
             let dims = Cells::affordable_dims(sys.index_dims(), &lo, &hi, cell);
             Cells::new(dims, &lo, &hi, cell, sys.index_periodic())
         };
-        let active = StateIndex::new(cells(problem.sst.selection_radius));
+        let varies = std::array::from_fn(|i| hi[i] > lo[i]);
+        let active = StateIndex::new(cells(problem.sst.selection_radius), sys.index_groups(), varies);
         let witness_grid = Grid::from_cells(cells(problem.sst.pruning_radius));
         let mut sst = Sst {
             search: Search::new(problem, settings),
@@ -110,7 +111,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
         let radius = self.search.problem.sst.selection_radius;
         let p = sys.index_point(target);
         let distance = |s: &State<NX>| sys.distance(s, target);
-        match self.active.best_near(&p, radius, distance) {
+        match self.active.best_near(&p, radius, |s| distance(s) <= radius) {
             Some((id, _)) => id,
             None => self.active.nearest(&p, 1.0, distance).expect("the root is always active").0,
         }

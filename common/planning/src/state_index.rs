@@ -1,17 +1,37 @@
 //! SST's selection index: the active nodes bucketed by index point, each bucket keeping its
-//! nodes' costs, ids and states side by side.
+//! nodes' costs, ids and states side by side, sorted by one more index coordinate.
 //!
-//! BestNear in the 6-D double integrator meets thousands of candidates per query (the
-//! radius is half the velocity range and the grid can only afford position axes). Reading
-//! each candidate's cost and state from the tree arena is a random load; here the costs of
-//! a bucket are one contiguous array, scanned first, and a state is read only for the few
-//! candidates cheaper than the best so far. Items and their order are those of a
-//! [`crate::grid::Grid`] over the same cells, so results are the same.
+//! BestNear in the 6-D double integrator meets thousands of candidates per query, ≈ 1% of
+//! them in the ball: the radius is half the velocity range, and a grid affords position axes
+//! only (velocity cells as wide as the radius separate nothing). Two things cut the work:
+//! - reading each candidate from the tree arena is a random load; here a bucket's costs are
+//!   one contiguous array, scanned first, and a state is read only for candidates cheaper
+//!   than the best so far;
+//! - the metric is a sum of norms over groups of index axes (`System::index_groups`): a
+//!   node in a cell at distance g from the query is in the ball only if its coordinate on an
+//!   axis outside the grid's groups (the double integrator's x velocity) is within r − g of
+//!   the query's. Buckets are sorted by that key, so each cell is scanned over one range,
+//!   which is narrow in the cells far from the query.
+//!
+//! Answers are the least cost in the ball (nearest: least distance), the first met among
+//! equals in a fixed order.
+//!
+//! Measured before choosing (DI, 150 000 iterations, quiet machine): node ids in a grid with
+//! cost and state read from the tree, 31 k it/s; costs and states inline, 68 k; cells outside
+//! the ball skipped, 86–97 k; a Bentley–Saxe forest of kd-trees over all six coordinates
+//! with subtree cost bounds, 35 k (≈ 60 leaves met per query: boxes prune poorly in 6-D);
+//! a chunked branch-free bound over all candidates' coordinates, 40 k (memory-bound).
 use crate::cells::Cells;
+use aura_model::system::{IndexPoint, INDEX_DIMS};
 use aura_model::State;
+
+/// Relative slack on range bounds: rounding must never exclude a true neighbour.
+const SLACK: f64 = 1e-9;
 
 #[derive(Debug, Clone)]
 struct Bucket<const NX: usize> {
+    /// The sort coordinate of each node (all 0 without a key axis), ascending.
+    keys: Vec<f64>,
     costs: Vec<f64>,
     ids: Vec<u32>,
     states: Vec<State<NX>>,
@@ -19,7 +39,16 @@ struct Bucket<const NX: usize> {
 
 impl<const NX: usize> Bucket<NX> {
     fn new() -> Self {
-        Bucket { costs: Vec::new(), ids: Vec::new(), states: Vec::new() }
+        Bucket { keys: Vec::new(), costs: Vec::new(), ids: Vec::new(), states: Vec::new() }
+    }
+
+    /// The positions whose key lies within `half` of `key`.
+    #[inline]
+    fn range(&self, key: f64, half: f64) -> std::ops::Range<usize> {
+        let half = half + SLACK * (1.0 + half.abs() + key.abs());
+        let lo = self.keys.partition_point(|&k| k < key - half);
+        let hi = lo + self.keys[lo..].partition_point(|&k| k <= key + half);
+        lo..hi
     }
 }
 
@@ -27,18 +56,26 @@ impl<const NX: usize> Bucket<NX> {
 #[derive(Debug, Clone)]
 pub struct StateIndex<const NX: usize> {
     cells: Cells,
+    /// The index axis buckets are sorted by, if one lies outside the grid's norm groups.
+    key: Option<usize>,
     buckets: Vec<Bucket<NX>>,
     len: usize,
 }
 
 impl<const NX: usize> StateIndex<NX> {
-    pub fn new(cells: Cells) -> Self {
-        StateIndex { buckets: vec![Bucket::new(); cells.count()], cells, len: 0 }
+    /// An index over `cells`, whose axes are the leading index axes. `groups` (see
+    /// `System::index_groups`) and `varies` (which index axes are not constant) choose the
+    /// key: the first varying axis past the grid's whose group no grid axis shares.
+    pub fn new(cells: Cells, groups: [u8; INDEX_DIMS], varies: [bool; INDEX_DIMS]) -> Self {
+        let grid = &groups[..cells.dims()];
+        let key = (cells.dims()..INDEX_DIMS).find(|&k| varies[k] && !grid.contains(&groups[k]));
+        StateIndex { buckets: vec![Bucket::new(); cells.count()], cells, key, len: 0 }
     }
 
     /// Empties every bucket, keeping the allocation.
     pub fn clear(&mut self) {
         for b in &mut self.buckets {
+            b.keys.clear();
             b.costs.clear();
             b.ids.clear();
             b.states.clear();
@@ -46,36 +83,49 @@ impl<const NX: usize> StateIndex<NX> {
         self.len = 0;
     }
 
+    fn key_of(&self, point: &IndexPoint) -> f64 {
+        self.key.map_or(0.0, |k| point[k])
+    }
+
     /// Adds `id` with its index point, cost and state. Costs must stay as given until
     /// it is removed (SST never rewires; re-rooting rebuilds the index).
-    pub fn insert(&mut self, id: u32, point: &[f64], cost: f64, state: State<NX>) {
+    pub fn insert(&mut self, id: u32, point: &IndexPoint, cost: f64, state: State<NX>) {
+        let key = self.key_of(point);
         let b = &mut self.buckets[self.cells.cell_of(point)];
-        b.costs.push(cost);
-        b.ids.push(id);
-        b.states.push(state);
+        // After equal keys: among equals, insertion order is kept.
+        let at = b.keys.partition_point(|&k| k <= key);
+        b.keys.insert(at, key);
+        b.costs.insert(at, cost);
+        b.ids.insert(at, id);
+        b.states.insert(at, state);
         self.len += 1;
     }
 
     /// Removes `id`, which must have been inserted at `point`.
-    pub fn remove(&mut self, id: u32, point: &[f64]) {
+    pub fn remove(&mut self, id: u32, point: &IndexPoint) {
+        let key = self.key_of(point);
         let b = &mut self.buckets[self.cells.cell_of(point)];
-        let at = b.ids.iter().position(|&x| x == id).expect("removing an id that is not in the index");
-        // Keep insertion order: iteration order, hence ties, stay deterministic.
+        let from = b.keys.partition_point(|&k| k < key);
+        let at = from + b.ids[from..].iter().position(|&x| x == id).expect("removing an id that is not in the index");
+        b.keys.remove(at);
         b.costs.remove(at);
         b.ids.remove(at);
         b.states.remove(at);
         self.len -= 1;
     }
 
-    /// The cheapest node whose `distance` is at most `radius` (among equal costs the first
-    /// visited, in a fixed order); `distance` must be bounded below by the Euclidean distance of index points.
+    /// The cheapest node within `radius` of `q` by the exact test `within`. The metric must
+    /// be at least the sum of the group norms of index-point differences.
     #[inline]
-    pub fn best_near(&self, p: &[f64], radius: f64, distance: impl Fn(&State<NX>) -> f64) -> Option<(u32, f64)> {
+    pub fn best_near(&self, q: &IndexPoint, radius: f64, within: impl Fn(&State<NX>) -> bool) -> Option<(u32, f64)> {
         let mut best: Option<(u32, f64)> = None;
-        self.cells.for_each_near(p, radius, |c| {
+        let key = self.key_of(q);
+        self.cells.for_each_near_with_gap(q, radius, |c, gap| {
             let b = &self.buckets[c];
-            for (i, &cost) in b.costs.iter().enumerate() {
-                if best.is_none_or(|(_, bc)| cost < bc) && distance(&b.states[i]) <= radius {
+            let range = if self.key.is_some() { b.range(key, radius - gap) } else { 0..b.costs.len() };
+            for i in range {
+                let cost = b.costs[i];
+                if best.is_none_or(|(_, bc)| cost < bc) && within(&b.states[i]) {
                     best = Some((b.ids[i], cost));
                 }
             }
@@ -83,16 +133,22 @@ impl<const NX: usize> StateIndex<NX> {
         best
     }
 
-    /// The item minimising `distance`, which must be at least `weight` times the Euclidean
-    /// distance of index points.
-    pub fn nearest(&self, p: &[f64], weight: f64, distance: impl Fn(&State<NX>) -> f64) -> Option<(u32, f64)> {
+    /// The node minimising `distance`, which must be at least `weight` times the Euclidean
+    /// distance of index points and (when `weight` is 1) at least the sum of group norms.
+    pub fn nearest(&self, q: &IndexPoint, weight: f64, distance: impl Fn(&State<NX>) -> f64) -> Option<(u32, f64)> {
         if self.len == 0 {
             return None;
         }
-        self.cells.nearest(p, weight, |c, best| {
+        let key = self.key_of(q);
+        let narrow = self.key.is_some() && weight == 1.0;
+        self.cells.nearest(q, weight, |c, gap, best| {
             let b = &self.buckets[c];
-            for (i, s) in b.states.iter().enumerate() {
-                let d = distance(s);
+            let range = match best {
+                Some((_, d)) if narrow => b.range(key, *d - gap),
+                _ => 0..b.costs.len(),
+            };
+            for i in range {
+                let d = distance(&b.states[i]);
                 if best.is_none_or(|(_, bd)| d < bd) {
                     *best = Some((b.ids[i], d));
                 }
@@ -108,37 +164,82 @@ mod tests {
     use aura_model::rng::stream;
     use rand::Rng;
 
-    /// Oracle: best_near and nearest equal brute force over the live items, with removals.
+    /// Oracle: best_near and nearest equal brute force over the live items, with removals,
+    /// for a two-group metric (position norm + velocity norm, as the double integrator's)
+    /// indexed by position cells and sorted by x velocity.
     #[test]
     fn matches_brute_force() {
-        let (min, max) = ([-3.0, -3.0, 0.0], [3.0, 3.0, 3.0]);
-        let cells = Cells::new(3, &min, &max, 0.5, [false; MAX_DIMS]);
-        let mut index = StateIndex::<6>::new(cells);
+        let lo = [-3.0, -3.0, 0.0, -0.5, -0.5, -0.5];
+        let hi = [3.0, 3.0, 3.0, 0.5, 0.5, 0.5];
+        let cells = Cells::new(3, &lo, &hi, 0.5, [false; MAX_DIMS]);
+        let mut index = StateIndex::<6>::new(cells, [0, 0, 0, 1, 1, 1], [true; 6]);
+        assert_eq!(index.key, Some(3));
         let mut rng = stream(21, 0);
-        let mut rng2 = stream(21, 1);
-        let mut sample = || {
-            State::<6>::from_fn(|i, _| if i < 3 { rng.random_range(min[i] - 0.3..max[i] + 0.3) } else { rng.random_range(-0.5..0.5) })
+        let sample = |rng: &mut aura_model::rng::Rng| {
+            State::<6>::from_fn(|i, _| {
+                if i < 3 {
+                    rng.random_range(lo[i] - 0.3..hi[i] + 0.3)
+                } else {
+                    rng.random_range(-0.5..0.5)
+                }
+            })
         };
-        let items: Vec<(State<6>, f64)> = (0..2000).map(|_| (sample(), 0.0)).collect();
-        let items: Vec<(State<6>, f64)> = items.into_iter().map(|(s, _)| (s, rng2.random::<f64>())).collect();
+        let point = |s: &State<6>| -> IndexPoint { std::array::from_fn(|i| s[i]) };
+        let items: Vec<(State<6>, f64)> = (0..3000).map(|_| (sample(&mut rng), rng.random::<f64>())).collect();
         for (id, (s, c)) in items.iter().enumerate() {
-            index.insert(id as u32, &s.as_slice()[..3], *c, *s);
+            index.insert(id as u32, &point(s), *c, *s);
         }
-        for id in (0..2000).step_by(5) {
-            index.remove(id as u32, &items[id].0.as_slice()[..3]);
+        for id in (0..3000).step_by(5) {
+            index.remove(id as u32, &point(&items[id].0));
         }
-        assert_eq!(index.len, 1600);
-        let live = || (0..2000usize).filter(|id| id % 5 != 0);
-        for _ in 0..200 {
-            let q = sample();
-            let dist = |s: &State<6>| (s - q).norm();
-            let p = &q.as_slice()[..3];
-            let brute = live()
-                .filter(|&i| dist(&items[i].0) <= 0.5)
-                .min_by(|&a, &b| items[a].1.total_cmp(&items[b].1));
-            assert_eq!(index.best_near(p, 0.5, dist).map(|(id, _)| id as usize), brute);
+        assert_eq!(index.len, 2400);
+        let live = || (0..3000usize).filter(|id| id % 5 != 0);
+        for _ in 0..300 {
+            let q = sample(&mut rng);
+            let dist = |s: &State<6>| {
+                let d = s - q;
+                d.fixed_rows::<3>(0).norm() + d.fixed_rows::<3>(3).norm()
+            };
+            let brute = live().filter(|&i| dist(&items[i].0) <= 0.5).min_by(|&a, &b| items[a].1.total_cmp(&items[b].1));
+            assert_eq!(index.best_near(&point(&q), 0.5, |s| dist(s) <= 0.5).map(|(id, _)| id as usize), brute);
             let nearest = live().map(|i| dist(&items[i].0)).fold(f64::INFINITY, f64::min);
-            assert_eq!(index.nearest(p, 1.0, dist).unwrap().1, nearest);
+            assert_eq!(index.nearest(&point(&q), 1.0, dist).unwrap().1, nearest);
+        }
+    }
+
+    /// The car's layout: every varying axis is a grid axis (the angle periodic), so there
+    /// is no key and buckets are scanned whole.
+    #[test]
+    fn periodic_grid_without_key_matches_brute_force() {
+        let period = std::f64::consts::TAU;
+        let lo = [-2.0, -2.0, -0.5 * period, 0.0, 0.0, 0.0];
+        let hi = [2.0, 2.0, 0.5 * period, 0.0, 0.0, 0.0];
+        let per = [false, false, true, false, false, false];
+        let cells = Cells::new(3, &lo, &hi, 0.4, per);
+        let mut index = StateIndex::<3>::new(cells, [0, 0, 1, 1, 1, 1], [true, true, true, false, false, false]);
+        assert_eq!(index.key, None);
+        let dist = |a: &State<3>, b: &State<3>| {
+            let mut d = (a[2] - b[2]).abs() % period;
+            d = d.min(period - d);
+            ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt() + d
+        };
+        let mut rng = stream(22, 0);
+        let sample = |rng: &mut aura_model::rng::Rng| {
+            State::<3>::new(rng.random_range(-2.0..2.0), rng.random_range(-2.0..2.0), rng.random_range(lo[2]..hi[2]))
+        };
+        let point = |s: &State<3>| -> IndexPoint { [s[0], s[1], s[2], 0.0, 0.0, 0.0] };
+        let items: Vec<(State<3>, f64)> = (0..2000).map(|_| (sample(&mut rng), rng.random::<f64>())).collect();
+        for (id, (s, c)) in items.iter().enumerate() {
+            index.insert(id as u32, &point(s), *c, *s);
+        }
+        for _ in 0..300 {
+            let q = sample(&mut rng);
+            let brute =
+                (0..2000).filter(|&i| dist(&items[i].0, &q) <= 0.4).min_by(|&a, &b| items[a].1.total_cmp(&items[b].1));
+            let got = index.best_near(&point(&q), 0.4, |s| dist(s, &q) <= 0.4);
+            assert_eq!(got.map(|(id, _)| id as usize), brute);
+            let nearest = items.iter().map(|(s, _)| dist(s, &q)).fold(f64::INFINITY, f64::min);
+            assert_eq!(index.nearest(&point(&q), 1.0, |s| dist(s, &q)).unwrap().1, nearest);
         }
     }
 }
