@@ -21,9 +21,12 @@ pub struct PlannerBenchArgs {
     /// Seconds per run.
     #[arg(long, default_value_t = 20.0)]
     pub time: f64,
-    /// Batch size of the parallel SST variant.
-    #[arg(long, default_value_t = 256)]
+    /// Batch size of the parallel SST variant (64 measured best on 2 cores, both scenes).
+    #[arg(long, default_value_t = 64)]
     pub batch: usize,
+    /// Which of our planners to run (default: all): sst, sst-parallel, ao-rrt, ao-est.
+    #[arg(long, num_args = 1.., value_parser = ["sst", "sst-parallel", "ao-rrt", "ao-est"])]
+    pub planners: Vec<String>,
     /// Also run OMPL's control::SST on the same scenes and seeds, side by side, with this
     /// anchor binary (build it with common/planning/benches/ompl/build.sh).
     #[arg(long)]
@@ -55,12 +58,15 @@ pub fn run(args: PlannerBenchArgs) -> Result<ExitCode> {
     } else {
         args.scenes.clone()
     };
-    let variants = [
+    let variants: Vec<Variant> = [
         Variant { label: "sst", kind: PlannerKind::Sst, batch: 1, parallel: false },
         Variant { label: "sst-parallel", kind: PlannerKind::Sst, batch: args.batch, parallel: true },
         Variant { label: "ao-rrt", kind: PlannerKind::AoRrt, batch: 1, parallel: false },
         Variant { label: "ao-est", kind: PlannerKind::AoEst, batch: 1, parallel: false },
-    ];
+    ]
+    .into_iter()
+    .filter(|v| args.planners.is_empty() || args.planners.iter().any(|p| p == v.label))
+    .collect();
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let raw_path = args.out.join("raw.jsonl");
     let mut raw = std::fs::File::create(&raw_path).with_context(|| format!("cannot write {}", raw_path.display()))?;
@@ -71,34 +77,37 @@ pub fn run(args: PlannerBenchArgs) -> Result<ExitCode> {
     let mut rows = Vec::new();
     for path in &scenes {
         let scene = Scene::load(path)?;
-        for v in variants {
-            let mut records = Vec::new();
-            for seed in 1..=args.seeds {
+        // OMPL reads the neutral JSON: write the scene exactly as we parsed it.
+        let json = args.out.join(format!("{}.json", scene.name));
+        if args.ompl.is_some() {
+            std::fs::write(&json, scene.to_json())?;
+        }
+        // Seed by seed, every planner in turn: a machine whose speed drifts during the
+        // benchmark then affects every planner alike.
+        let mut records: Vec<Vec<RunRecord>> = vec![Vec::new(); per_scene as usize];
+        for seed in 1..=args.seeds {
+            for (i, v) in variants.iter().enumerate() {
                 bar.set_message(format!("{} {} seed {seed}", scene.name, v.label));
-                let r = scene.visit(OneRun { v, seed, seconds: args.time });
+                let r = scene.visit(OneRun { v: *v, seed, seconds: args.time });
                 let line = serde_json::json!({"scene": scene.name, "planner": v.label, "seed": seed, "batch": v.batch,
                     "parallel": v.parallel, "seconds_limit": args.time, "record": r});
                 writeln!(raw, "{line}")?;
-                records.push(r);
+                records[i].push(r);
                 bar.inc(1);
             }
-            rows.push(Row::from_records(&scene.name, v.label, &records));
-        }
-        if let Some(anchor) = &args.ompl {
-            // OMPL reads the neutral JSON: write the scene exactly as we parsed it.
-            let json = args.out.join(format!("{}.json", scene.name));
-            std::fs::write(&json, scene.to_json())?;
-            let mut records = Vec::new();
-            for seed in 1..=args.seeds {
+            if let Some(anchor) = &args.ompl {
                 bar.set_message(format!("{} ompl-sst seed {seed}", scene.name));
                 let r = run_ompl(anchor, &json, args.time, seed)?;
                 let line = serde_json::json!({"scene": scene.name, "planner": OMPL_LABEL, "seed": seed,
                     "seconds_limit": args.time, "record": r});
                 writeln!(raw, "{line}")?;
-                records.push(r);
+                records[variants.len()].push(r);
                 bar.inc(1);
             }
-            rows.push(Row::from_records(&scene.name, OMPL_LABEL, &records));
+        }
+        let labels = variants.iter().map(|v| v.label).chain(args.ompl.as_ref().map(|_| OMPL_LABEL));
+        for (label, recs) in labels.zip(&records) {
+            rows.push(Row::from_records(&scene.name, label, recs));
         }
     }
     bar.finish_and_clear();
