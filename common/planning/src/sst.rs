@@ -15,8 +15,10 @@ use crate::tree::{NodeId, Tree};
 use aura_model::rng::Rng;
 use aura_model::{State, System};
 
-/// Up to this many witnesses created earlier in a batch are scanned directly.
-const NEW_WITNESS_SCAN: usize = 64;
+/// Up to this many witnesses created earlier in a batch are scanned directly (a grid query
+/// in the serial apply phase cost more: 1024 rather than 64 gave the double integrator 8%
+/// more iterations per second with batches of 256).
+const NEW_WITNESS_SCAN: usize = 1024;
 
 /// A witness: a point of the state space and the cheapest node in its δ_s-ball.
 #[derive(Debug, Clone)]
