@@ -20,7 +20,11 @@
 //! cost and state read from the tree, 31 k it/s; costs and states inline, 68 k; cells outside
 //! the ball skipped, 86–97 k; a Bentley–Saxe forest of kd-trees over all six coordinates
 //! with subtree cost bounds, 35 k (≈ 60 leaves met per query: boxes prune poorly in 6-D);
-//! a chunked branch-free bound over all candidates' coordinates, 40 k (memory-bound).
+//! a chunked branch-free bound over all candidates' coordinates, 40 k (memory-bound);
+//! buckets sorted by the key, +17% over unsorted at 400 000 iterations (kept; a third of
+//! the query time is now the two binary searches' cache misses); one bucket per key slab
+//! instead of sorting, 5–10% slower; an early exit on squared partial sums, slower
+//! (mispredicted branches).
 use crate::cells::Cells;
 use aura_model::system::{IndexPoint, INDEX_DIMS};
 use aura_model::State;
