@@ -238,15 +238,22 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> PlannerCore<NX, NU, S>
     fn after_reroot(&mut self, map: &[Option<NodeId>]) {
         // Rebuild the active index once, from the surviving nodes' flags.
         let old_active = std::mem::take(&mut self.is_active);
-        self.active.clear();
         self.is_active = vec![false; self.tree().slots()];
+        let root = self.tree().root();
+        let mut active = Vec::new();
         for (old, new) in map.iter().enumerate() {
             if let Some(new) = *new {
-                if old_active.get(old).copied().unwrap_or(false) || new == self.tree().root() {
-                    self.activate(new);
+                if old_active.get(old).copied().unwrap_or(false) || new == root {
+                    self.is_active[new as usize] = true;
+                    active.push(new);
                 }
             }
         }
+        let (sys, tree) = (&self.search.problem.system, &self.search.tree);
+        self.active.rebuild(active.into_iter().map(|id| {
+            let x = *tree.state(id);
+            (id, sys.index_point(&x), tree.cost(id), x)
+        }));
         for w in &mut self.witnesses {
             w.rep = w.rep.and_then(|r| map[r as usize]);
         }

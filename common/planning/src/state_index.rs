@@ -105,6 +105,31 @@ impl<const NX: usize> StateIndex<NX> {
         self.len += 1;
     }
 
+    /// Replaces the contents with `items`, in the order one-by-one inserts would give, in
+    /// one pass: pushed, then each bucket stably sorted by key (a sorted insert shifts the
+    /// rest of its bucket, which for a re-rooted tree of 10⁵ nodes adds up to gigabytes).
+    pub fn rebuild(&mut self, items: impl IntoIterator<Item = (u32, IndexPoint, f64, State<NX>)>) {
+        self.clear();
+        for (id, point, cost, state) in items {
+            let key = self.key_of(&point);
+            let b = &mut self.buckets[self.cells.cell_of(&point)];
+            b.keys.push(key);
+            b.costs.push(cost);
+            b.ids.push(id);
+            b.states.push(state);
+            self.len += 1;
+        }
+        for b in self.buckets.iter_mut().filter(|b| !b.keys.is_sorted()) {
+            let mut order: Vec<usize> = (0..b.keys.len()).collect();
+            // Equal keys keep their order, as `insert` places a node after its equals.
+            order.sort_by(|&i, &j| b.keys[i].partial_cmp(&b.keys[j]).unwrap_or(std::cmp::Ordering::Equal));
+            b.keys = order.iter().map(|&i| b.keys[i]).collect();
+            b.costs = order.iter().map(|&i| b.costs[i]).collect();
+            b.ids = order.iter().map(|&i| b.ids[i]).collect();
+            b.states = order.iter().map(|&i| b.states[i]).collect();
+        }
+    }
+
     /// Removes `id`, which must have been inserted at `point`.
     pub fn remove(&mut self, id: u32, point: &IndexPoint) {
         let key = self.key_of(point);
@@ -198,6 +223,13 @@ mod tests {
         }
         assert_eq!(index.len, 2400);
         let live = || (0..3000usize).filter(|id| id % 5 != 0);
+        // A bulk rebuild holds the same nodes in the same order.
+        let mut bulk = index.clone();
+        bulk.rebuild(live().map(|i| (i as u32, point(&items[i].0), items[i].1, items[i].0)));
+        assert_eq!(bulk.len, index.len);
+        for (a, b) in bulk.buckets.iter().zip(&index.buckets) {
+            assert_eq!((&a.ids, &a.keys, &a.costs), (&b.ids, &b.keys, &b.costs));
+        }
         for _ in 0..300 {
             let q = sample(&mut rng);
             let dist = |s: &State<6>| {
