@@ -1,5 +1,5 @@
 //! The 6-D double integrator: p, v ∈ R³, control a ∈ R³, exact update.
-use crate::system::{Control, IndexPoint, Jacobian, State, System};
+use crate::system::{Control, IndexPoint, Jacobian, State, System, INDEX_DIMS};
 use rand::Rng;
 
 /// p' = p + v·t + ½·a·t², v' = v + a·t. Velocity bounds are a validity condition, checked
@@ -87,7 +87,7 @@ impl System<6, 3> for DoubleIntegrator {
         3
     }
 
-    fn index_groups(&self) -> [u8; crate::system::INDEX_DIMS] {
+    fn index_groups(&self) -> [u8; INDEX_DIMS] {
         [0, 0, 0, 1, 1, 1]
     }
 

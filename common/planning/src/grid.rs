@@ -32,11 +32,6 @@ impl<T: Copy> Grid<T> {
         Self::with_periodic(dims, min, max, cell, [false; MAX_DIMS])
     }
 
-    /// See [`Cells::affordable_dims`].
-    pub fn affordable_dims(dims: usize, min: &[f64], max: &[f64], cell: f64) -> usize {
-        Cells::affordable_dims(dims, min, max, cell)
-    }
-
     /// As [`Grid::new`], where an axis marked periodic wraps around: [`min`, `max`) is
     /// one period, and distances along it are taken the short way round.
     pub fn with_periodic(dims: usize, min: &[f64], max: &[f64], cell: f64, periodic: [bool; MAX_DIMS]) -> Self {

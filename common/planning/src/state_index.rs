@@ -46,6 +46,14 @@ impl<const NX: usize> Bucket<NX> {
         Bucket { keys: Vec::new(), costs: Vec::new(), ids: Vec::new(), states: Vec::new() }
     }
 
+    /// Puts a node at position `at`, keeping the arrays parallel.
+    fn insert_at(&mut self, at: usize, key: f64, cost: f64, id: u32, state: State<NX>) {
+        self.keys.insert(at, key);
+        self.costs.insert(at, cost);
+        self.ids.insert(at, id);
+        self.states.insert(at, state);
+    }
+
     /// The positions whose key lies within `half` of `key`.
     #[inline]
     fn range(&self, key: f64, half: f64) -> std::ops::Range<usize> {
@@ -98,10 +106,7 @@ impl<const NX: usize> StateIndex<NX> {
         let b = &mut self.buckets[self.cells.cell_of(point)];
         // After equal keys: among equals, insertion order is kept.
         let at = b.keys.partition_point(|&k| k <= key);
-        b.keys.insert(at, key);
-        b.costs.insert(at, cost);
-        b.ids.insert(at, id);
-        b.states.insert(at, state);
+        b.insert_at(at, key, cost, id, state);
         self.len += 1;
     }
 
@@ -113,10 +118,7 @@ impl<const NX: usize> StateIndex<NX> {
         for (id, point, cost, state) in items {
             let key = self.key_of(&point);
             let b = &mut self.buckets[self.cells.cell_of(&point)];
-            b.keys.push(key);
-            b.costs.push(cost);
-            b.ids.push(id);
-            b.states.push(state);
+            b.insert_at(b.keys.len(), key, cost, id, state);
             self.len += 1;
         }
         for b in self.buckets.iter_mut().filter(|b| !b.keys.is_sorted()) {
