@@ -4,7 +4,7 @@ use crate::convert::{from_bus, to_bus};
 use crate::error::Result;
 use crate::service::{self, Ctx, Exit};
 use aura_bus::{monotonic_ns, names, Actuation, PlantState, MODE_HOLD, UNIT_NANOSECONDS, WHAT_WORK};
-use aura_model::{rng, Control, Scene, State, System, SystemVisitor};
+use aura_model::{rng, Control, Scene, State, System};
 use rand_distr::{Distribution, Normal};
 use std::time::Duration;
 
@@ -41,18 +41,13 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> SimPlant<NX, NU, S> {
 
 /// The bridge process's body.
 pub fn run(ctx: Ctx) -> Result<Exit> {
-    let scene = ctx.scenario.scene.clone();
-    scene.visit(Job { ctx })
+    service::run_for_scene::<Job>(ctx)
 }
 
-struct Job {
-    ctx: Ctx,
-}
+struct Job;
 
-impl SystemVisitor for Job {
-    type Output = Result<Exit>;
-    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) -> Result<Exit> {
-        let ctx = self.ctx;
+impl service::SystemBody for Job {
+    fn run<const NX: usize, const NU: usize, S: System<NX, NU>>(ctx: Ctx, system: &S, scene: &Scene) -> Result<Exit> {
         let sigma = State::<NX>::from_column_slice(&ctx.scenario.noise_sigma());
         let mut plant =
             SimPlant { system: system.clone(), state: scene.start_state::<NX>(), sigma, seed: ctx.scenario.file.seed };

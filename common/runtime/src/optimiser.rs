@@ -9,7 +9,7 @@ use crate::replanner::instant_of;
 use crate::scenario::{ClockMode, Scenario};
 use crate::service::{self, Ctx, Exit};
 use aura_bus::*;
-use aura_model::{Scene, System, SystemSpec, SystemVisitor};
+use aura_model::{Scene, System, SystemSpec};
 use aura_optimise::{AdamSettings, Child, OptimiserSettings, RecoveryOptimiser};
 
 /// Seeds of the optimiser's samples: one per cycle, independent of everything else.
@@ -19,13 +19,10 @@ pub fn sample_seed(seed: u64, cycle: u64) -> u64 {
 
 /// The optimiser process's body.
 pub fn run(ctx: Ctx) -> Result<Exit> {
-    let scene = ctx.scenario.scene.clone();
-    scene.visit(Job { ctx })
+    service::run_for_scene::<Job>(ctx)
 }
 
-struct Job {
-    ctx: Ctx,
-}
+struct Job;
 
 /// The scene's loss: the car metric's angle weight, Euclidean otherwise.
 pub fn scene_loss<const NX: usize, const NU: usize, S: System<NX, NU>>(system: &S, scene: &Scene) -> SceneLoss {
@@ -105,10 +102,8 @@ pub fn children_of<const NX: usize, const NU: usize>(t: &TargetHeader, edges: &[
         .collect()
 }
 
-impl SystemVisitor for Job {
-    type Output = Result<Exit>;
-    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, _scene: &Scene) -> Result<Exit> {
-        let ctx = self.ctx;
+impl service::SystemBody for Job {
+    fn run<const NX: usize, const NU: usize, S: System<NX, NU>>(ctx: Ctx, system: &S, _scene: &Scene) -> Result<Exit> {
         let f = &ctx.scenario.file;
         let core = OptimiserCore::<NX, NU, S>::new(system, &ctx.scenario)?;
         let targets = ctx.bus.slice_inbox::<TargetHeader, Edge>(&names::TARGET)?;

@@ -9,7 +9,7 @@ use crate::plans::{self, Plan};
 use crate::scenario::{ClockMode, Scenario};
 use crate::service::{self, Ctx, Exit};
 use aura_bus::*;
-use aura_model::{Scene, State, System, SystemVisitor};
+use aura_model::{Scene, State, System};
 use aura_optimise::Child;
 use aura_planning::{build, AnytimePlanner, Budget, NodeId, PlannerSettings, Problem, Tree};
 use std::time::{Duration, Instant};
@@ -62,13 +62,10 @@ pub fn plan_set<const NX: usize, const NU: usize, S: System<NX, NU>>(
 
 /// The replanner process's body.
 pub fn run(ctx: Ctx) -> Result<Exit> {
-    let scene = ctx.scenario.scene.clone();
-    scene.visit(Job { ctx })
+    service::run_for_scene::<Job>(ctx)
 }
 
-struct Job {
-    ctx: Ctx,
-}
+struct Job;
 
 /// Budget of one planning call: iterations in lockstep, the target's deadline in realtime.
 fn budget(scenario: &Scenario, iterations: u64, deadline_ns: u64, seconds: f64) -> Budget {
@@ -194,10 +191,8 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
     }
 }
 
-impl SystemVisitor for Job {
-    type Output = Result<Exit>;
-    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, _scene: &Scene) -> Result<Exit> {
-        let ctx = self.ctx;
+impl service::SystemBody for Job {
+    fn run<const NX: usize, const NU: usize, S: System<NX, NU>>(ctx: Ctx, system: &S, _scene: &Scene) -> Result<Exit> {
         let f = &ctx.scenario.file;
         let mut core = ReplannerCore::<NX, NU, S>::new(system, &ctx.scenario);
         let targets = ctx.bus.slice_inbox::<TargetHeader, Edge>(&names::TARGET)?;

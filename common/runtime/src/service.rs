@@ -6,6 +6,7 @@ use aura_bus::iceoryx2::port::listener::Listener;
 use aura_bus::iceoryx2::prelude::*;
 use aura_bus::iceoryx2::waitset::WaitSetRunResult;
 use aura_bus::{names, Bus, Group, Heartbeat, Inbox, Module, Outbox, Report, RunControl, CONTROL_STOP};
+use aura_model::{Scene, System, SystemVisitor};
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -178,6 +179,25 @@ pub fn waitset() -> Result<WaitSet<ipc::Service>> {
 }
 
 /// Runs a module's `main`: tracing, arguments, then `body`; the process exit code.
+/// A module body written once for every system: the scenario's scene picks the dynamics
+/// (state and control dimensions) at run time.
+pub trait SystemBody {
+    fn run<const NX: usize, const NU: usize, S: System<NX, NU>>(ctx: Ctx, system: &S, scene: &Scene) -> Result<Exit>;
+}
+
+/// Runs `B` with the system of the context's scene.
+pub fn run_for_scene<B: SystemBody>(ctx: Ctx) -> Result<Exit> {
+    struct Visit<B>(Ctx, std::marker::PhantomData<B>);
+    impl<B: SystemBody> SystemVisitor for Visit<B> {
+        type Output = Result<Exit>;
+        fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) -> Result<Exit> {
+            B::run(self.0, system, scene)
+        }
+    }
+    let scene = ctx.scenario.scene.clone();
+    scene.visit(Visit::<B>(ctx, std::marker::PhantomData))
+}
+
 pub fn main_of(module: Module, body: fn(Ctx) -> Result<Exit>) -> std::process::ExitCode {
     crate::telemetry::init();
     // A supervisor that dies without stopping us (SIGKILL) must not leave us running: the

@@ -8,25 +8,21 @@ use crate::error::Result;
 use crate::scenario::Scenario;
 use crate::service::{self, Ctx, Exit};
 use aura_bus::*;
-use aura_model::{Scene, System, SystemVisitor};
+use aura_model::{Scene, System};
 pub use cycle::{Cycle, SyncPorts};
 use cycle::{Kind, Sync};
 use std::time::Duration;
 
 /// The synchroniser process's body.
 pub fn run(ctx: Ctx) -> Result<Exit> {
-    let scene = ctx.scenario.scene.clone();
-    scene.visit(Job { ctx })
+    service::run_for_scene::<Job>(ctx)
 }
 
-struct Job {
-    ctx: Ctx,
-}
+struct Job;
 
-impl SystemVisitor for Job {
-    type Output = Result<Exit>;
-    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) -> Result<Exit> {
-        let ctx = &self.ctx;
+impl service::SystemBody for Job {
+    fn run<const NX: usize, const NU: usize, S: System<NX, NU>>(ctx: Ctx, system: &S, scene: &Scene) -> Result<Exit> {
+        let ctx = &ctx;
         let scenario = &ctx.scenario;
         let f = &scenario.file;
         let observations = ctx.bus.inbox::<Observation>(&names::OBSERVATION)?;
