@@ -1,6 +1,6 @@
 //! The geometry of a uniform grid: which cell holds a point, which cells meet a box, and
 //! rings of cells outwards from a point. The containers ([`crate::grid::Grid`],
-//! [`crate::best_near::BestNearIndex`]) keep their own items per cell index.
+//! [`crate::state_index::StateIndex`]) keep their own items per cell index.
 
 /// Most coordinates a grid indexes (the index points of `System`).
 pub const MAX_DIMS: usize = aura_model::system::INDEX_DIMS;

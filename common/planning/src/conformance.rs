@@ -176,3 +176,36 @@ fn parallel_batches_do_not_depend_on_threads() {
     }
     s.visit(Check);
 }
+
+/// Batched runs give the same tree however the budget is split into runs, and wherever
+/// a deadline falls (a run stops only between whole batches), on both systems: the
+/// replanner's runs end at cycle deadlines.
+#[test]
+fn batched_runs_do_not_depend_on_budget_splits() {
+    struct Check;
+    impl SystemVisitor for Check {
+        type Output = ();
+        fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, sys: &S, scene: &Scene) {
+            for kind in PlannerKind::ALL {
+                let settings = PlannerSettings { seed: 4, batch: 64, parallel: true, ..Default::default() };
+                let total = 12_288;
+                let mut whole = planner(kind, sys, scene, settings);
+                whole.run(Budget::iterations(total));
+                let mut split = planner(kind, sys, scene, settings);
+                let mut runs = 0;
+                while split.iterations() < total {
+                    let left = total - split.iterations();
+                    let deadline = std::time::Instant::now() + std::time::Duration::from_micros(300);
+                    split.run(Budget { iterations: Some(left), deadline: Some(deadline) });
+                    runs += 1;
+                }
+                assert!(runs > 1, "{kind}: the deadlines should have split the budget");
+                assert_eq!(whole.iterations(), split.iterations(), "{kind}");
+                assert_eq!(whole.tree().len(), split.tree().len(), "{kind}");
+                assert_eq!(whole.best(), split.best(), "{kind}");
+            }
+        }
+    }
+    scene("car_two_routes").visit(Check);
+    scene("di_boxes").visit(Check);
+}
