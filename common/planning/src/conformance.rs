@@ -155,7 +155,8 @@ fn ao_est_conforms() {
     run_suite(PlannerKind::AoEst);
 }
 
-/// Batched proposal gives the same tree whether it runs on one thread or many.
+/// Batched proposal gives the same tree whether it runs on the calling thread or on a
+/// pool of 1, 2 or 4 threads.
 #[test]
 fn parallel_batches_do_not_depend_on_threads() {
     let s = scene("car_two_routes");
@@ -166,11 +167,14 @@ fn parallel_batches_do_not_depend_on_threads() {
             for kind in PlannerKind::ALL {
                 let serial = PlannerSettings { seed: 9, batch: 64, parallel: false, ..Default::default() };
                 let mut a = planner(kind, sys, scene, serial);
-                let mut b = planner(kind, sys, scene, PlannerSettings { parallel: true, ..serial });
                 a.run(Budget::iterations(20_000));
-                b.run(Budget::iterations(20_000));
-                assert_eq!(a.tree().len(), b.tree().len(), "{kind}");
-                assert_eq!(a.best(), b.best(), "{kind}");
+                for threads in [1, 2, 4] {
+                    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                    let mut b = planner(kind, sys, scene, PlannerSettings { parallel: true, ..serial });
+                    pool.install(|| b.run(Budget::iterations(20_000)));
+                    assert_eq!(a.tree().len(), b.tree().len(), "{kind}, {threads} threads");
+                    assert_eq!(a.best(), b.best(), "{kind}, {threads} threads");
+                }
             }
         }
     }

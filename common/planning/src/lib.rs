@@ -9,6 +9,7 @@ pub mod ao_est;
 pub mod ao_rrt;
 pub mod cells;
 mod core;
+mod crew;
 pub mod grid;
 pub mod picture;
 pub mod planner;

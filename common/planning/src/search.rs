@@ -6,7 +6,6 @@ use crate::tree::{NodeId, Tree};
 use aura_model::rng::{self, Rng};
 use aura_model::{Control, State, System};
 use rand::Rng as _;
-use rayon::prelude::*;
 use std::time::Instant;
 
 /// The tree, its goal nodes and the best solution.
@@ -177,7 +176,7 @@ pub trait Expand<const NX: usize, const NU: usize, S: System<NX, NU>>: Sync + Se
 /// The random stream of one iteration: a function of the seed and the iteration index
 /// only, so results never depend on thread count or scheduling.
 #[inline]
-fn iteration_rng(seed: u64, iteration: u64) -> Rng {
+pub(crate) fn iteration_rng(seed: u64, iteration: u64) -> Rng {
     rng::stream(seed, iteration)
 }
 
@@ -186,58 +185,11 @@ pub(crate) fn run<const NX: usize, const NU: usize, S: System<NX, NU>, E: Expand
     e: &mut E,
     budget: Budget,
 ) -> Progress {
-    if e.search().settings.parallel && e.search().settings.batch > 1 && rayon::current_thread_index().is_none() {
-        // Run the whole loop on a pool thread: it then proposes its share of every batch
-        // itself instead of waking the pool for each batch and sleeping.
-        return rayon::scope(|_| run_batches(e, budget));
-    }
-    run_batches(e, budget)
-}
-
-fn run_batches<const NX: usize, const NU: usize, S: System<NX, NU>, E: Expand<NX, NU, S>>(
-    e: &mut E,
-    budget: Budget,
-) -> Progress {
     let before = e.search().best_cost();
-    let start_iterations = e.search().iterations;
-    let batch = e.search().settings.batch.max(1) as u64;
-    loop {
-        let done = e.search().iterations - start_iterations;
-        let mut n = batch;
-        if let Some(limit) = budget.iterations {
-            if done >= limit {
-                break;
-            }
-            n = n.min(limit - done);
-        }
-        if budget.deadline.is_some_and(|d| Instant::now() >= d) {
-            break;
-        }
-        let (seed, base, parallel) = {
-            let s = e.search();
-            (s.settings.seed, s.iterations, s.settings.parallel)
-        };
-        if n == 1 {
-            let p = e.propose(&mut iteration_rng(seed, base));
-            e.search_mut().iterations += 1;
-            if let Some(p) = p {
-                e.apply(p);
-            }
-            continue;
-        }
-        let proposals: Vec<Option<Proposal<NX, NU>>> = if parallel {
-            let shared = &*e;
-            (0..n).into_par_iter().map(|k| shared.propose(&mut iteration_rng(seed, base + k))).collect()
-        } else {
-            (0..n).map(|k| e.propose(&mut iteration_rng(seed, base + k))).collect()
-        };
-        for (k, p) in proposals.into_iter().enumerate() {
-            // Improvements are stamped with the iteration that produced them.
-            e.search_mut().iterations = base + k as u64 + 1;
-            if let Some(p) = p {
-                e.apply(p);
-            }
-        }
+    if e.search().settings.parallel && e.search().settings.batch > 1 {
+        crate::crew::run(e, budget);
+    } else {
+        run_serial(e, budget);
     }
     let after = e.search().best_cost();
     if after < before {
@@ -246,5 +198,50 @@ fn run_batches<const NX: usize, const NU: usize, S: System<NX, NU>, E: Expand<NX
         Progress::Unchanged
     } else {
         Progress::NoSolution
+    }
+}
+
+/// How many iterations the next batch holds: at most `batch`, none once the budget is
+/// spent (`done` iterations into it).
+pub(crate) fn next_count(budget: &Budget, batch: u64, done: u64) -> u64 {
+    if budget.deadline.is_some_and(|d| Instant::now() >= d) {
+        return 0;
+    }
+    budget.iterations.map_or(batch, |limit| batch.min(limit.saturating_sub(done)))
+}
+
+/// Applies a batch proposed from iteration `base` on, in order.
+pub(crate) fn apply_batch<const NX: usize, const NU: usize, S: System<NX, NU>, E: Expand<NX, NU, S>>(
+    e: &mut E,
+    base: u64,
+    proposals: impl IntoIterator<Item = Option<Proposal<NX, NU>>>,
+) {
+    for (k, p) in proposals.into_iter().enumerate() {
+        // Improvements are stamped with the iteration that produced them.
+        e.search_mut().iterations = base + k as u64 + 1;
+        if let Some(p) = p {
+            e.apply(p);
+        }
+    }
+}
+
+/// Batches proposed on the calling thread (`batch = 1`: the textbook algorithm).
+fn run_serial<const NX: usize, const NU: usize, S: System<NX, NU>, E: Expand<NX, NU, S>>(e: &mut E, budget: Budget) {
+    let start = e.search().iterations;
+    let (seed, batch) = (e.search().settings.seed, e.search().settings.batch.max(1) as u64);
+    loop {
+        let base = e.search().iterations;
+        let n = next_count(&budget, batch, base - start);
+        if n == 0 {
+            return;
+        }
+        if n == 1 {
+            let p = e.propose(&mut iteration_rng(seed, base));
+            apply_batch(e, base, [p]);
+            continue;
+        }
+        let proposals: Vec<Option<Proposal<NX, NU>>> =
+            (0..n).map(|k| e.propose(&mut iteration_rng(seed, base + k))).collect();
+        apply_batch(e, base, proposals);
     }
 }
