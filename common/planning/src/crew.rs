@@ -4,7 +4,7 @@
 //! A batch of 64 proposals takes about a millisecond, and the in-order apply that follows
 //! about a tenth of that. With a parallel iterator per batch, the helper thread falls asleep
 //! during every apply and must be woken for the next batch (a futex and, on a VM, a halted
-//! vCPU to restart), and the batch is split into tasks up front. Here the helpers spin
+//! vCPU to restart), and the batch is split into tasks. Here the helpers spin
 //! through the apply, then every thread claims the next iteration index from one counter
 //! until the batch is done, so a slow proposal holds up only itself.
 //!
@@ -35,7 +35,8 @@ fn wait_while(mut busy: impl FnMut() -> bool) {
     }
 }
 
-/// The batch being proposed. Written only under the planner's write lock.
+/// The batch being proposed: opened (bounds set, counters reset, number bumped) only under
+/// the planner's write lock, claimed and filled under its read lock.
 struct Batch<const NX: usize, const NU: usize> {
     /// Bumped when a batch opens.
     number: AtomicU64,
