@@ -129,27 +129,26 @@ pub(crate) fn run<const NX: usize, const NU: usize, S: System<NX, NU>, E: Expand
             scope.spawn(|_| batch.help(&planner, seed));
         }
         loop {
-            {
+            let (base, len) = {
                 let guard = planner.write().expect("the planner lock");
-                let iterations = guard.search().iterations;
-                let len = next_count(&budget, size, iterations - start);
+                let base = guard.search().iterations;
+                let len = next_count(&budget, size, base - start);
                 if len == 0 {
                     return;
                 }
-                batch.base.store(iterations, Ordering::Release);
+                batch.base.store(base, Ordering::Release);
                 batch.len.store(len, Ordering::Release);
                 batch.next.store(0, Ordering::Release);
                 batch.made.store(0, Ordering::Release);
                 batch.number.fetch_add(1, Ordering::AcqRel);
-            }
-            let len = batch.len.load(Ordering::Acquire);
+                (base, len)
+            };
             batch.claim_all(&**planner.read().expect("the planner lock"), seed);
             wait_while(|| {
                 assert!(!batch.failed.load(Ordering::Acquire), "a proposal panicked on a helper thread");
                 batch.made.load(Ordering::Acquire) < len
             });
             let mut guard = planner.write().expect("the planner lock");
-            let base = guard.search().iterations;
             let proposals = batch.slots[..len as usize].iter().map(|s| s.lock().expect("a proposal slot").take());
             apply_batch(&mut **guard, base, proposals);
         }

@@ -178,7 +178,6 @@ pub fn waitset() -> Result<WaitSet<ipc::Service>> {
     WaitSetBuilder::new().create::<ipc::Service>().map_err(|e| other(format!("cannot create a waitset: {e:?}")))
 }
 
-/// Runs a module's `main`: tracing, arguments, then `body`; the process exit code.
 /// A module body written once for every system: the scenario's scene picks the dynamics
 /// (state and control dimensions) at run time.
 pub trait SystemBody {
@@ -198,6 +197,7 @@ pub fn run_for_scene<B: SystemBody>(ctx: Ctx) -> Result<Exit> {
     scene.visit(Visit::<B>(ctx, std::marker::PhantomData))
 }
 
+/// Runs a module's `main`: tracing, arguments, then `body`; the process exit code.
 pub fn main_of(module: Module, body: fn(Ctx) -> Result<Exit>) -> std::process::ExitCode {
     crate::telemetry::init();
     // A supervisor that dies without stopping us (SIGKILL) must not leave us running: the
