@@ -96,7 +96,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
     fn deactivate(&mut self, id: NodeId) {
         let p = self.system().index_point(self.tree().state(id));
         self.is_active[id as usize] = false;
-        self.active.remove(id, &p);
+        self.active.remove(id, &p, self.tree().cost(id));
     }
 
     fn add_witness(&mut self, state: State<NX>, rep: Option<NodeId>) -> usize {

@@ -1,17 +1,19 @@
 //! SST's selection index: the active nodes bucketed by index point, each bucket keeping its
-//! nodes' costs, ids and states side by side, sorted by one more index coordinate.
+//! nodes' costs, keys, ids and states side by side, in ascending order of cost.
 //!
-//! BestNear in the 6-D double integrator meets thousands of candidates per query, ≈ 1% of
+//! BestNear in the 6-D double integrator meets thousands of candidates per query, few of
 //! them in the ball: the radius is half the velocity range, and a grid affords position axes
-//! only (velocity cells as wide as the radius separate nothing). Two things cut the work:
+//! only (velocity cells as wide as the radius separate nothing). What cuts the work:
 //! - reading each candidate from the tree arena is a random load; here a bucket's costs are
-//!   one contiguous array, scanned first, and a state is read only for candidates cheaper
-//!   than the best so far;
+//!   one contiguous array, and a state is read only for candidates cheaper than the best so
+//!   far;
+//! - buckets are sorted by cost, so a bucket's scan stops at its first node in the ball or
+//!   at the first node no cheaper than the best found so far; the query's own cell goes
+//!   first, as it holds the most nodes in the ball;
 //! - the metric is a sum of norms over groups of index axes (`System::index_groups`): a
 //!   node in a cell at distance g from the query is in the ball only if its coordinate on an
-//!   axis outside the grid's groups (the double integrator's x velocity) is within r − g of
-//!   the query's. Buckets are sorted by that key, so each cell is scanned over one range,
-//!   which is narrow in the cells far from the query.
+//!   axis outside the grid's groups (the double integrator's x velocity, the key) is within
+//!   r − g of the query's, a test on the key array before the state is read.
 //!
 //! Answers are the least cost in the ball (nearest: least distance), the first met among
 //! equals in a fixed order.
@@ -21,10 +23,12 @@
 //! the ball skipped, 86–97 k; a Bentley–Saxe forest of kd-trees over all six coordinates
 //! with subtree cost bounds, 35 k (≈ 60 leaves met per query: boxes prune poorly in 6-D);
 //! a chunked branch-free bound over all candidates' coordinates, 40 k (memory-bound);
-//! buckets sorted by the key, +17% over unsorted at 400 000 iterations (kept; a third of
-//! the query time is now the two binary searches' cache misses); one bucket per key slab
-//! instead of sorting, 5–10% slower; an early exit on squared partial sums, slower
-//! (mispredicted branches).
+//! buckets sorted by the key and scanned over the key's range (two binary searches), +17%
+//! over unsorted at 400 000 iterations; one bucket per key slab instead, 5–10% slower; an
+//! early exit on squared partial sums, slower (mispredicted branches). Sorted by cost
+//! instead of by key (paired runs, 500 000 iterations): DI serial 10.09 → 8.59 s, car
+//! serial 6.67 → 6.20 s, parallel alike; cost-sorted slabs of the key inside each cell
+//! (2, 4, 8) no better; cells of half the radius slower (DI 11 %, car 2.3×).
 use crate::cells::Cells;
 use aura_model::system::{IndexPoint, INDEX_DIMS};
 use aura_model::State;
@@ -34,8 +38,9 @@ const SLACK: f64 = 1e-9;
 
 #[derive(Debug, Clone)]
 struct Bucket<const NX: usize> {
-    /// The sort coordinate of each node (all 0 without a key axis), ascending.
+    /// The key coordinate of each node (all 0 without a key axis).
     keys: Vec<f64>,
+    /// Ascending: a scan stops at the first node in the ball.
     costs: Vec<f64>,
     ids: Vec<u32>,
     states: Vec<State<NX>>,
@@ -52,15 +57,6 @@ impl<const NX: usize> Bucket<NX> {
         self.costs.insert(at, cost);
         self.ids.insert(at, id);
         self.states.insert(at, state);
-    }
-
-    /// The positions whose key lies within `half` of `key`.
-    #[inline]
-    fn range(&self, key: f64, half: f64) -> std::ops::Range<usize> {
-        let half = half + SLACK * (1.0 + half.abs() + key.abs());
-        let lo = self.keys.partition_point(|&k| k < key - half);
-        let hi = lo + self.keys[lo..].partition_point(|&k| k <= key + half);
-        lo..hi
     }
 }
 
@@ -104,14 +100,14 @@ impl<const NX: usize> StateIndex<NX> {
     pub fn insert(&mut self, id: u32, point: &IndexPoint, cost: f64, state: State<NX>) {
         let key = self.key_of(point);
         let b = &mut self.buckets[self.cells.cell_of(point)];
-        // After equal keys: among equals, insertion order is kept.
-        let at = b.keys.partition_point(|&k| k <= key);
+        // After equal costs: among equals, insertion order is kept.
+        let at = b.costs.partition_point(|&c| c <= cost);
         b.insert_at(at, key, cost, id, state);
         self.len += 1;
     }
 
     /// Replaces the contents with `items`, in the order one-by-one inserts would give, in
-    /// one pass: pushed, then each bucket stably sorted by key (a sorted insert shifts the
+    /// one pass: pushed, then each bucket stably sorted by cost (a sorted insert shifts the
     /// rest of its bucket, which for a re-rooted tree of 10⁵ nodes adds up to gigabytes).
     pub fn rebuild(&mut self, items: impl IntoIterator<Item = (u32, IndexPoint, f64, State<NX>)>) {
         self.clear();
@@ -121,10 +117,10 @@ impl<const NX: usize> StateIndex<NX> {
             b.insert_at(b.keys.len(), key, cost, id, state);
             self.len += 1;
         }
-        for b in self.buckets.iter_mut().filter(|b| !b.keys.is_sorted()) {
-            let mut order: Vec<usize> = (0..b.keys.len()).collect();
-            // Equal keys keep their order, as `insert` places a node after its equals.
-            order.sort_by(|&i, &j| b.keys[i].partial_cmp(&b.keys[j]).unwrap_or(std::cmp::Ordering::Equal));
+        for b in self.buckets.iter_mut().filter(|b| !b.costs.is_sorted()) {
+            let mut order: Vec<usize> = (0..b.costs.len()).collect();
+            // Equal costs keep their order, as `insert` places a node after its equals.
+            order.sort_by(|&i, &j| b.costs[i].total_cmp(&b.costs[j]));
             b.keys = order.iter().map(|&i| b.keys[i]).collect();
             b.costs = order.iter().map(|&i| b.costs[i]).collect();
             b.ids = order.iter().map(|&i| b.ids[i]).collect();
@@ -132,11 +128,10 @@ impl<const NX: usize> StateIndex<NX> {
         }
     }
 
-    /// Removes `id`, which must have been inserted at `point`.
-    pub fn remove(&mut self, id: u32, point: &IndexPoint) {
-        let key = self.key_of(point);
+    /// Removes `id`, which must have been inserted at `point` with `cost`.
+    pub fn remove(&mut self, id: u32, point: &IndexPoint, cost: f64) {
         let b = &mut self.buckets[self.cells.cell_of(point)];
-        let from = b.keys.partition_point(|&k| k < key);
+        let from = b.costs.partition_point(|&c| c < cost);
         let at = from + b.ids[from..].iter().position(|&x| x == id).expect("removing an id that is not in the index");
         b.keys.remove(at);
         b.costs.remove(at);
@@ -151,14 +146,28 @@ impl<const NX: usize> StateIndex<NX> {
     pub fn best_near(&self, q: &IndexPoint, radius: f64, within: impl Fn(&State<NX>) -> bool) -> Option<(u32, f64)> {
         let mut best: Option<(u32, f64)> = None;
         let key = self.key_of(q);
-        self.cells.for_each_near_with_gap(q, radius, |c, gap| {
+        // The query's own cell first: it holds the most nodes in the ball, and the cheaper
+        // its best, the sooner the scans of the other cells stop.
+        let home = self.cells.cell_of(q);
+        let mut scan = |c: usize, gap: f64| {
             let b = &self.buckets[c];
-            let range = if self.key.is_some() { b.range(key, radius - gap) } else { 0..b.costs.len() };
-            for i in range {
-                let cost = b.costs[i];
-                if best.is_none_or(|(_, bc)| cost < bc) && within(&b.states[i]) {
-                    best = Some((b.ids[i], cost));
+            // A node in the ball lies within `half` of the query on the key axis.
+            let half = radius - gap + SLACK * (1.0 + radius + key.abs());
+            let bound = best.map_or(f64::INFINITY, |(_, bc)| bc);
+            for (i, &cost) in b.costs.iter().enumerate() {
+                if cost >= bound {
+                    return;
                 }
+                if (b.keys[i] - key).abs() <= half && within(&b.states[i]) {
+                    best = Some((b.ids[i], cost));
+                    return; // the rest of the bucket costs no less
+                }
+            }
+        };
+        scan(home, 0.0);
+        self.cells.for_each_near_with_gap(q, radius, |c, gap| {
+            if c != home {
+                scan(c, gap)
             }
         });
         best
@@ -171,15 +180,16 @@ impl<const NX: usize> StateIndex<NX> {
             return None;
         }
         let key = self.key_of(q);
+        // With the sum of group norms, a node is no nearer than its cell's gap plus its
+        // distance on the key axis: most are passed over without reading their state.
         let narrow = self.key.is_some() && weight == 1.0;
         self.cells.nearest(q, weight, |c, gap, best| {
             let b = &self.buckets[c];
-            let range = match best {
-                Some((_, d)) if narrow => b.range(key, *d - gap),
-                _ => 0..b.costs.len(),
-            };
-            for i in range {
-                let d = distance(&b.states[i]);
+            for (i, s) in b.states.iter().enumerate() {
+                if narrow && best.is_some_and(|(_, bd)| gap + (b.keys[i] - key).abs() > bd * (1.0 + SLACK)) {
+                    continue;
+                }
+                let d = distance(s);
                 if best.is_none_or(|(_, bd)| d < bd) {
                     *best = Some((b.ids[i], d));
                 }
@@ -221,7 +231,7 @@ mod tests {
             index.insert(id as u32, &point(s), *c, *s);
         }
         for id in (0..3000).step_by(5) {
-            index.remove(id as u32, &point(&items[id].0));
+            index.remove(id as u32, &point(&items[id].0), items[id].1);
         }
         assert_eq!(index.len, 2400);
         let live = || (0..3000usize).filter(|id| id % 5 != 0);
