@@ -149,6 +149,8 @@ impl<const NX: usize> StateIndex<NX> {
         // The query's own cell first: it holds the most nodes in the ball, and the cheaper
         // its best, the sooner the scans of the other cells stop.
         let home = self.cells.cell_of(q);
+        // Without a key axis (the car) the key test is skipped, and its array never read.
+        let keyed = self.key.is_some();
         let mut scan = |c: usize, gap: f64| {
             let b = &self.buckets[c];
             // A node in the ball lies within `half` of the query on the key axis.
@@ -158,7 +160,7 @@ impl<const NX: usize> StateIndex<NX> {
                 if cost >= bound {
                     return;
                 }
-                if (b.keys[i] - key).abs() <= half && within(&b.states[i]) {
+                if (!keyed || (b.keys[i] - key).abs() <= half) && within(&b.states[i]) {
                     best = Some((b.ids[i], cost));
                     return; // the rest of the bucket costs no less
                 }
