@@ -179,9 +179,13 @@ int main(int argc, char **argv) {
         planner->solve(ob::timedPlannerTerminationCondition(slice));
         auto pdef = ss.getProblemDefinition();
         if (pdef->hasExactSolution()) {
-            // Sum of metric distances between the states at control boundaries, our J; the
-            // problem definition may hold several solutions: keep the best seen.
-            double c = pdef->getSolutionPath()->as<oc::PathControl>()->asGeometric().length();
+            // Sum of metric distances between the states at control boundaries, our J (not
+            // asGeometric().length(): that interpolates every propagation step and measures
+            // the finer polyline); the problem definition may hold several solutions: keep
+            // the best seen.
+            const auto &states = pdef->getSolutionPath()->as<oc::PathControl>()->getStates();
+            double c = 0;
+            for (size_t i = 1; i < states.size(); ++i) c += si->distance(states[i - 1], states[i]);
             cost = cost < 0 ? c : std::min(cost, c);
             if (first < 0) first = elapsed();
         }
