@@ -3,33 +3,48 @@
 //! A target (x, c) is sampled with c ~ U[0, c_best]; the node nearest to it under
 //! √(d_x² + w·Δc²) is extended with a random control; a node whose cost plus a lower bound
 //! on its cost-to-go cannot beat c_best is rejected, and on every improvement the nodes
-//! that can no longer beat it are pruned. Before the first solution, c_best is infinite
-//! and the cost coordinate is ignored (plain RRT).
-use crate::core::PlannerCore;
+//! that can no longer beat it are pruned ([`AoX`]). Before the first solution, c_best is
+//! infinite and the cost coordinate is ignored (plain RRT).
+use crate::ao_x::{AoIndex, AoX};
 use crate::grid::{Grid, MAX_DIMS};
 use crate::planner::{PlannerKind, PlannerSettings};
 use crate::problem::Problem;
-use crate::prune;
-use crate::search::{Expand, Proposal, Search};
+use crate::search::Search;
 use crate::tree::NodeId;
 use aura_model::rng::Rng;
 use aura_model::{State, System};
 use rand::Rng as _;
 
 /// The AO-RRT planner.
+pub type AoRrt<const NX: usize, const NU: usize, S> = AoX<NX, NU, S, RrtIndex>;
+
+/// AO-RRT's nearest-neighbour indices.
 #[derive(Debug, Clone)]
-pub struct AoRrt<const NX: usize, const NU: usize, S: System<NX, NU>> {
-    search: Search<NX, NU, S>,
+pub struct RrtIndex {
     /// Nodes by position: nearest neighbours before the first solution.
     nodes: Grid,
     /// Nodes by (position, cost · `cost_scale`): nearest neighbours in state-cost space,
     /// where √(d_x² + w·Δc²) ≥ position_weight · ‖Δ(point)‖ keeps the grid search exact.
     state_cost: Grid,
+    /// Position coordinates of a state-cost point (the cost coordinate follows).
+    dims: usize,
     cost_scale: f64,
 }
 
-impl<const NX: usize, const NU: usize, S: System<NX, NU>> AoRrt<NX, NU, S> {
-    pub fn new(problem: Problem<NX, NU, S>, settings: PlannerSettings) -> Self {
+impl RrtIndex {
+    /// The point in state-cost space of a node at position `pos`.
+    fn state_cost_point(&self, pos: &[f64], cost: f64) -> [f64; MAX_DIMS] {
+        let mut q = [0.0; MAX_DIMS];
+        q[..self.dims].copy_from_slice(&pos[..self.dims]);
+        q[self.dims] = cost * self.cost_scale;
+        q
+    }
+}
+
+impl<const NX: usize, const NU: usize, S: System<NX, NU>> AoIndex<NX, NU, S> for RrtIndex {
+    const KIND: PlannerKind = PlannerKind::AoRrt;
+
+    fn new(problem: &Problem<NX, NU, S>, settings: &PlannerSettings) -> Self {
         let pw = problem.system.position_weight();
         let cell = problem.sst.selection_radius / pw;
         let w = &problem.world;
@@ -45,42 +60,27 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> AoRrt<NX, NU, S> {
         // Coarse cells: the state-cost set is sparse and its nearest neighbours are often far
         // (costs are sampled independently of positions), so fine cells mean many rings.
         let state_cost = Grid::new(w.dims + 1, &lo, &hi, (diagonal * pw / 8.0).max(cell));
-        let mut p = AoRrt { search: Search::new(problem, settings), nodes, state_cost, cost_scale };
-        p.rebuild_index();
-        p
+        RrtIndex { nodes, state_cost, dims: w.dims, cost_scale }
     }
 
-    /// The point of a node in state-cost space.
-    fn state_cost_point(&self, x: &State<NX>, cost: f64) -> [f64; MAX_DIMS] {
-        let dims = self.search.problem.world.dims;
-        let mut q = [0.0; MAX_DIMS];
-        q[..dims].copy_from_slice(&self.search.problem.system.position(x)[..dims]);
-        q[dims] = cost * self.cost_scale;
-        q
+    fn insert(&mut self, problem: &Problem<NX, NU, S>, id: NodeId, x: &State<NX>, cost: f64) {
+        let pos = problem.system.position(x);
+        self.nodes.insert(id, &pos);
+        self.state_cost.insert(id, &self.state_cost_point(&pos, cost));
     }
 
-    fn rebuild_index(&mut self) {
-        prune::rebuild_grid(&self.search, &mut self.nodes);
+    fn remove(&mut self, problem: &Problem<NX, NU, S>, id: NodeId, x: &State<NX>, cost: f64) {
+        let pos = problem.system.position(x);
+        self.nodes.remove(id, &pos);
+        self.state_cost.remove(id, &self.state_cost_point(&pos, cost));
+    }
+
+    fn clear(&mut self) {
+        self.nodes.clear();
         self.state_cost.clear();
-        let ids: Vec<NodeId> = self.search.tree.ids().collect();
-        for id in ids {
-            let q = self.state_cost_point(self.search.tree.state(id), self.search.tree.cost(id));
-            self.state_cost.insert(id, &q);
-        }
-    }
-}
-
-impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for AoRrt<NX, NU, S> {
-    fn search(&self) -> &Search<NX, NU, S> {
-        &self.search
     }
 
-    fn search_mut(&mut self) -> &mut Search<NX, NU, S> {
-        &mut self.search
-    }
-
-    fn propose(&self, rng: &mut Rng) -> Option<Proposal<NX, NU>> {
-        let s = &self.search;
+    fn select(&self, s: &Search<NX, NU, S>, rng: &mut Rng) -> Option<NodeId> {
         let sys = &s.problem.system;
         let tree = &s.tree;
         let target = s.sample_target(rng);
@@ -89,7 +89,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for 
         let (parent, _) = if c_best.is_finite() {
             let w = s.settings.cost_weight;
             let target_cost = rng.random_range(0.0..=c_best);
-            self.state_cost.nearest(&self.state_cost_point(&target, target_cost), pw, |id| {
+            self.state_cost.nearest(&self.state_cost_point(&sys.position(&target), target_cost), pw, |id| {
                 let dx = sys.distance(tree.state(id), &target);
                 let dc = tree.cost(id) - target_cost;
                 (dx * dx + w * dc * dc).sqrt()
@@ -97,35 +97,6 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for 
         } else {
             self.nodes.nearest(&sys.position(&target), pw, |id| sys.distance(tree.state(id), &target))?
         };
-        s.extend(parent, rng)
-    }
-
-    fn apply(&mut self, p: Proposal<NX, NU>) {
-        let Some(id) = prune::insert_if_promising(&mut self.search, &p) else { return };
-        let pos = self.search.problem.system.position(&p.state);
-        self.nodes.insert(id, &pos);
-        let q = self.state_cost_point(&p.state, self.search.tree.cost(id));
-        self.state_cost.insert(id, &q);
-        if self.search.best == Some(id) {
-            let mut removed = Vec::new();
-            prune::by_bound(&mut self.search, |id, x, c| removed.push((id, *x, c)));
-            for (id, x, c) in removed {
-                self.nodes.remove(id, &self.search.problem.system.position(&x));
-                let q = self.state_cost_point(&x, c);
-                self.state_cost.remove(id, &q);
-            }
-        }
-    }
-}
-
-impl<const NX: usize, const NU: usize, S: System<NX, NU>> PlannerCore<NX, NU, S> for AoRrt<NX, NU, S> {
-    const KIND: PlannerKind = PlannerKind::AoRrt;
-
-    fn after_reroot(&mut self, _map: &[Option<NodeId>]) {
-        self.rebuild_index();
-    }
-
-    fn after_restart(&mut self) {
-        self.rebuild_index();
+        Some(parent)
     }
 }

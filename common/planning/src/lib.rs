@@ -7,6 +7,7 @@
 
 pub mod ao_est;
 pub mod ao_rrt;
+pub mod ao_x;
 pub mod cells;
 mod core;
 mod crew;

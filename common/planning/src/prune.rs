@@ -1,6 +1,5 @@
-//! The AO-X bound shared by AO-RRT and AO-EST: a node is worth keeping only while its cost
+//! The bound of AO-X ([`crate::ao_x`]): a node is worth keeping only while its cost
 //! plus an admissible cost-to-go bound can still beat the best solution.
-use crate::grid::Grid;
 use crate::search::{Proposal, Search};
 use crate::tree::NodeId;
 use aura_model::System;
@@ -46,16 +45,5 @@ pub(crate) fn by_bound<const NX: usize, const NU: usize, S: System<NX, NU>>(
             s.forget_node(id);
             on_remove(id, &state, cost);
         }
-    }
-}
-
-/// Re-inserts every live node into `grid`.
-pub(crate) fn rebuild_grid<const NX: usize, const NU: usize, S: System<NX, NU>>(
-    s: &Search<NX, NU, S>,
-    grid: &mut Grid,
-) {
-    grid.clear();
-    for id in s.tree.ids() {
-        grid.insert(id, &s.problem.system.position(s.tree.state(id)));
     }
 }
