@@ -1,5 +1,5 @@
-//! The geometry of a uniform grid: which cell holds a point, which cells meet a box, and
-//! rings of cells outwards from a point. The containers ([`crate::grid::Grid`],
+//! The geometry of a uniform grid: which cell holds a point, which cells meet a ball, and
+//! how far a point lies from a run of cells. The containers ([`crate::grid::Grid`],
 //! [`crate::state_index::StateIndex`]) keep their own items per cell index.
 
 /// Most coordinates a grid indexes (the index points of `System`).
@@ -15,8 +15,6 @@ pub struct Cells {
     min: [f64; MAX_DIMS],
     /// Cell side per axis (a periodic axis divides its period into whole cells).
     cell: [f64; MAX_DIMS],
-    /// The smallest side: what the ring search's distance bound uses.
-    min_cell: f64,
     counts: [usize; MAX_DIMS],
     /// Index step per axis.
     strides: [usize; MAX_DIMS],
@@ -28,29 +26,48 @@ impl Cells {
     /// Cells of side `cell` over [`min`, `max`] in the first `dims` coordinates, where an
     /// axis marked periodic wraps around: [`min`, `max`) is one period, and distances
     /// along it are taken the short way round. Points outside the box fall in its border
-    /// cells, which keeps every query exact.
+    /// cells, which keeps every query exact. Where cells of side `cell` would number more
+    /// than [`MAX_CELLS`], they are made coarser until they do not: queries stay exact, only
+    /// memory is bounded (an axis without a finite extent gets one cell).
     pub fn new(dims: usize, min: &[f64], max: &[f64], cell: f64, periodic: [bool; MAX_DIMS]) -> Self {
         assert!(cell > 0.0 && (1..=MAX_DIMS).contains(&dims));
+        let extent = |i: usize| {
+            let e = max[i] - min[i];
+            if e.is_finite() && e > 0.0 {
+                e
+            } else {
+                0.0
+            }
+        };
+        let count = |i: usize, side: f64| (extent(i) / side).ceil().max(1.0);
+        let total_for = |side: f64| (0..dims).map(|i| count(i, side)).product::<f64>();
+        let mut cell = cell;
+        if total_for(cell) > MAX_CELLS as f64 {
+            let volume: f64 = (0..dims).map(|i| extent(i).max(cell)).product();
+            cell = cell.max((volume / MAX_CELLS as f64).powf(1.0 / dims as f64));
+            while total_for(cell) > MAX_CELLS as f64 {
+                cell *= 1.01; // the ceilings may still round the count over
+            }
+        }
         let mut counts = [1usize; MAX_DIMS];
         let mut lo = [0.0; MAX_DIMS];
         let mut side = [cell; MAX_DIMS];
         let mut periodic_axes = [false; MAX_DIMS];
         for i in 0..dims {
-            lo[i] = min[i];
-            counts[i] = (((max[i] - min[i]) / cell).ceil() as usize).max(1);
-            if periodic[i] {
+            lo[i] = if min[i].is_finite() { min[i] } else { 0.0 };
+            counts[i] = count(i, cell) as usize;
+            if periodic[i] && extent(i) > 0.0 {
                 periodic_axes[i] = true;
-                side[i] = (max[i] - min[i]) / counts[i] as f64;
+                side[i] = extent(i) / counts[i] as f64;
             }
         }
-        let min_cell = side[..dims].iter().copied().fold(f64::INFINITY, f64::min);
         let mut strides = [0usize; MAX_DIMS];
         let mut total = 1;
         for i in 0..MAX_DIMS {
             strides[i] = total;
             total *= counts[i];
         }
-        Cells { dims, min: lo, cell: side, min_cell, counts, strides, periodic: periodic_axes, total }
+        Cells { dims, min: lo, cell: side, counts, strides, periodic: periodic_axes, total }
     }
 
     /// The most leading axes (at most `dims`) cells of side `cell` over [`min`, `max`]
@@ -77,6 +94,11 @@ impl Cells {
         self.total
     }
 
+    /// Cells per axis (1 past the grid's axes).
+    pub(crate) fn axis_counts(&self) -> [usize; MAX_DIMS] {
+        self.counts
+    }
+
     /// The unclamped, unwrapped cell index of `v` along axis `i`.
     #[inline]
     fn raw(&self, i: usize, v: f64) -> isize {
@@ -94,8 +116,9 @@ impl Cells {
         }
     }
 
+    /// The cell coordinates of point `p`, one per axis (0 past the grid's axes).
     #[inline]
-    fn coords(&self, p: &[f64]) -> [usize; MAX_DIMS] {
+    pub(crate) fn coords(&self, p: &[f64]) -> [usize; MAX_DIMS] {
         let mut c = [0usize; MAX_DIMS];
         for i in 0..self.dims {
             c[i] = self.fold(i, self.raw(i, p[i]));
@@ -106,7 +129,12 @@ impl Cells {
     /// The index of the cell holding point `p`.
     #[inline]
     pub fn cell_of(&self, p: &[f64]) -> usize {
-        let c = self.coords(p);
+        self.index(&self.coords(p))
+    }
+
+    /// The index of the cell at `coords`.
+    #[inline]
+    pub(crate) fn index(&self, c: &[usize; MAX_DIMS]) -> usize {
         (0..self.dims).map(|i| c[i] * self.strides[i]).sum()
     }
 
@@ -129,22 +157,30 @@ impl Cells {
         }
     }
 
-    /// How far `v` lies from cell `x` along axis `i` (0 inside it). Border cells reach to
-    /// infinity, as they hold the points clamped into them; a periodic axis wraps.
+    /// How far `v` lies from cell `x` along axis `i` (0 inside it).
     #[inline]
     fn gap(&self, i: usize, x: usize, v: f64) -> f64 {
         if i >= self.dims {
             return 0.0;
         }
+        self.range_gap(i, x, x, v)
+    }
+
+    /// How far `v` lies from the cells `a..=b` along axis `i` (0 inside them). Border
+    /// cells reach to infinity, as they hold the points clamped into them; a periodic axis
+    /// wraps.
+    #[inline]
+    pub(crate) fn range_gap(&self, i: usize, a: usize, b: usize, v: f64) -> f64 {
         let side = self.cell[i];
-        let lo = self.min[i] + x as f64 * side;
+        let lo = self.min[i] + a as f64 * side;
+        let width = (b + 1 - a) as f64 * side;
         if self.periodic[i] {
             let period = side * self.counts[i] as f64;
-            let off = (v - lo - 0.5 * side).rem_euclid(period);
-            return (off.min(period - off) - 0.5 * side).max(0.0);
+            let off = (v - lo - 0.5 * width).rem_euclid(period);
+            return (off.min(period - off) - 0.5 * width).max(0.0);
         }
-        let below = if x == 0 { 0.0 } else { lo - v };
-        let above = if x + 1 == self.counts[i] { 0.0 } else { v - lo - side };
+        let below = if a == 0 { 0.0 } else { lo - v };
+        let above = if b + 1 == self.counts[i] { 0.0 } else { v - lo - width };
         below.max(above).max(0.0)
     }
 
@@ -190,98 +226,6 @@ impl Cells {
                     break;
                 }
                 at[i] = s[i].0;
-                i += 1;
-            }
-        }
-    }
-
-    /// The squared distance from `p` to cell `c` (as [`Cells::cell_of`] numbers it).
-    #[inline]
-    fn gap2(&self, c: usize, p: &[f64]) -> f64 {
-        (0..self.dims).map(|i| self.gap(i, (c / self.strides[i]) % self.counts[i], p[i]).powi(2)).sum()
-    }
-
-    /// A nearest-item search: `scan` looks at the items of one cell (given with its
-    /// Euclidean distance from `p`) and keeps the best `(item, distance)` so far; cells are visited in rings outwards from `p` until no
-    /// unvisited cell can hold anything closer. Distances must satisfy
-    /// `distance >= weight · ‖p - point‖` (periodic axes the short way).
-    pub fn nearest<T>(
-        &self,
-        p: &[f64],
-        weight: f64,
-        mut scan: impl FnMut(usize, f64, &mut Option<(T, f64)>),
-    ) -> Option<(T, f64)> {
-        let c = self.coords(p);
-        let max_ring = (0..self.dims)
-            .map(|i| if self.periodic[i] { self.counts[i] / 2 } else { c[i].max(self.counts[i] - 1 - c[i]) })
-            .max()
-            .unwrap_or(0);
-        let mut best: Option<(T, f64)> = None;
-        for ring in 0..=max_ring {
-            // A cell `ring` steps away is at least `ring - 1` cell widths from `p`, which
-            // lies somewhere inside its own cell.
-            if let Some((_, d)) = &best {
-                if ring > 0 && *d <= weight * self.min_cell * (ring - 1) as f64 {
-                    break;
-                }
-            }
-            self.for_each_in_ring(c, ring, |cell| {
-                // Skip a cell that cannot hold anything closer than the best so far.
-                let gap2 = self.gap2(cell, p);
-                if best.as_ref().is_none_or(|(_, d)| (d / weight).powi(2) > gap2) {
-                    scan(cell, gap2.sqrt(), &mut best)
-                }
-            });
-        }
-        best
-    }
-
-    /// The cells along axis `i` at (wrapped) index distance at most `r` from `c`, each once,
-    /// with that distance.
-    fn ring_axis(&self, i: usize, c: usize, r: usize) -> Vec<(usize, usize)> {
-        let n = self.counts[i];
-        if i >= self.dims {
-            return vec![(0, 0)];
-        }
-        if self.periodic[i] {
-            if 2 * r + 1 >= n {
-                (0..n)
-                    .map(|k| {
-                        let d = k.abs_diff(c);
-                        (k, d.min(n - d))
-                    })
-                    .filter(|&(_, d)| d <= r)
-                    .collect()
-            } else {
-                (-(r as isize)..=r as isize).map(|o| (self.fold(i, c as isize + o), o.unsigned_abs())).collect()
-            }
-        } else {
-            (c.saturating_sub(r)..=(c + r).min(n - 1)).map(|k| (k, k.abs_diff(c))).collect()
-        }
-    }
-
-    /// Visits the cells at Chebyshev distance exactly `ring` from cell `c`.
-    fn for_each_in_ring(&self, c: [usize; MAX_DIMS], ring: usize, mut f: impl FnMut(usize)) {
-        let axes: [Vec<(usize, usize)>; MAX_DIMS] = std::array::from_fn(|i| self.ring_axis(i, c[i], ring));
-        let mut at = [0usize; MAX_DIMS];
-        loop {
-            let outer = (1..self.dims).map(|i| axes[i][at[i]].1).max().unwrap_or(0);
-            let row: usize = (1..self.dims).map(|i| axes[i][at[i]].0 * self.strides[i]).sum();
-            for &(x, dx) in &axes[0] {
-                if outer.max(dx) == ring {
-                    f(row + x);
-                }
-            }
-            let mut i = 1;
-            loop {
-                if i >= self.dims {
-                    return;
-                }
-                if at[i] + 1 < axes[i].len() {
-                    at[i] += 1;
-                    break;
-                }
-                at[i] = 0;
                 i += 1;
             }
         }

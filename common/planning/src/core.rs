@@ -14,6 +14,10 @@ pub trait PlannerCore<const NX: usize, const NU: usize, S: System<NX, NU>>: Expa
     fn after_reroot(&mut self, map: &[Option<NodeId>]);
     /// The tree was reset to a single root.
     fn after_restart(&mut self);
+    /// How many witnesses the planner keeps, if it keeps any (SST).
+    fn witness_count(&self) -> Option<usize> {
+        None
+    }
 }
 
 impl<const NX: usize, const NU: usize, S: System<NX, NU>, P: PlannerCore<NX, NU, S>> AnytimePlanner<NX, NU, S> for P {
@@ -47,6 +51,10 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>, P: PlannerCore<NX, NU,
 
     fn improvements(&self) -> &[Improvement] {
         &self.search().improvements
+    }
+
+    fn witness_count(&self) -> Option<usize> {
+        PlannerCore::witness_count(self)
     }
 
     fn reroot(&mut self, node: NodeId) -> Result<(), RerootError> {

@@ -12,6 +12,7 @@ pub mod cells;
 mod core;
 mod crew;
 pub mod grid;
+mod occupancy;
 pub mod picture;
 pub mod planner;
 pub mod problem;

@@ -150,6 +150,10 @@ pub trait AnytimePlanner<const NX: usize, const NU: usize, S: System<NX, NU>>: S
     /// Every time the best cost improved, in order.
     fn improvements(&self) -> &[Improvement];
 
+    /// How many witnesses the planner keeps (SST's sparse set), `None` for planners
+    /// without them.
+    fn witness_count(&self) -> Option<usize>;
+
     /// Makes `node` the root: deletes every node that is not its descendant, rebuilds the
     /// neighbour indices once, recomputes costs from the new root, and keeps the search
     /// state so that [`AnytimePlanner::run`] continues the same search.

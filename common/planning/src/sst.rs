@@ -254,12 +254,76 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> PlannerCore<NX, NU, S>
             let x = *tree.state(id);
             (id, sys.index_point(&x), tree.cost(id), x)
         }));
-        for w in &mut self.witnesses {
+        // A witness whose representative left the tree goes too, so that the set stays
+        // bounded by the live tree over a session of re-roots (each witness has its own
+        // representative, an active node). Dropping it changes no acceptance: a witness
+        // without a representative admits any node in its ball, as a new witness would.
+        self.witnesses.retain_mut(|w| {
             w.rep = w.rep.and_then(|r| map[r as usize]);
+            w.rep.is_some()
+        });
+        self.witness_grid.clear();
+        for (w, witness) in self.witnesses.iter().enumerate() {
+            self.witness_grid.insert((w as u32, witness.state), &sys.index_point(&witness.state));
         }
+    }
+
+    fn witness_count(&self) -> Option<usize> {
+        Some(self.witnesses.len())
     }
 
     fn after_restart(&mut self) {
         self.reset_indices();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::planner::{build, Budget, PlannerKind, PlannerSettings};
+    use crate::problem::Problem;
+    use aura_model::{Scene, System, SystemVisitor};
+    use rand::Rng;
+
+    /// A replanning session: every cycle re-roots at a child of the root (the next node of
+    /// the best plan when there is one) and searches on. The witness set must follow the
+    /// live tree, not every iteration ever made.
+    struct Session;
+    impl SystemVisitor for Session {
+        type Output = ();
+        fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, sys: &S, scene: &Scene) {
+            let settings = PlannerSettings { seed: 5, ..PlannerSettings::default() };
+            let mut p = build(PlannerKind::Sst, Problem::from_scene(sys, scene), settings);
+            p.run(Budget::iterations(5_000));
+            let mut rng = aura_model::rng::stream(5, 1);
+            let mut most = 0f64;
+            for _ in 0..300 {
+                let tree = p.tree();
+                let next = match p.best() {
+                    Some(best) if best.nodes.len() > 2 => Some(best.nodes[1]),
+                    _ => {
+                        let children: Vec<_> = tree.children(tree.root()).map(|(c, _, _)| c).collect();
+                        (!children.is_empty()).then(|| children[rng.random_range(0..children.len())])
+                    }
+                };
+                if let Some(next) = next {
+                    p.reroot(next).unwrap();
+                    let (w, n) = (p.witness_count().unwrap(), p.tree().len());
+                    assert!(w <= n, "{w} witnesses for a tree of {n} nodes after a re-root");
+                }
+                p.run(Budget::iterations(300));
+                most = most.max(p.witness_count().unwrap() as f64 / p.tree().len() as f64);
+            }
+            // Between re-roots new witnesses come with new nodes: still within 3×.
+            assert!(most <= 3.0, "witnesses reached {most:.2}× the tree");
+        }
+    }
+
+    #[test]
+    fn witnesses_stay_bounded_by_the_live_tree_over_reroots() {
+        for name in ["car_two_routes", "di_boxes"] {
+            let path =
+                std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../config/scenes/{name}.toml"));
+            Scene::load(path).unwrap().visit(Session);
+        }
     }
 }

@@ -30,6 +30,7 @@
 //! serial 6.67 → 6.20 s, parallel alike; cost-sorted slabs of the key inside each cell
 //! (2, 4, 8) no better; cells of half the radius slower (DI 11 %, car 2.3×).
 use crate::cells::Cells;
+use crate::occupancy::Occupancy;
 use aura_model::system::{IndexPoint, INDEX_DIMS};
 use aura_model::State;
 
@@ -67,6 +68,8 @@ pub struct StateIndex<const NX: usize> {
     /// The index axis buckets are sorted by, if one lies outside the grid's norm groups.
     key: Option<usize>,
     buckets: Vec<Bucket<NX>>,
+    /// Which cells and blocks of cells hold nodes: the nearest fallback skips empty space.
+    occupancy: Occupancy,
     len: usize,
 }
 
@@ -77,17 +80,25 @@ impl<const NX: usize> StateIndex<NX> {
     pub fn new(cells: Cells, groups: [u8; INDEX_DIMS], varies: [bool; INDEX_DIMS]) -> Self {
         let grid = &groups[..cells.dims()];
         let key = (cells.dims()..INDEX_DIMS).find(|&k| varies[k] && !grid.contains(&groups[k]));
-        StateIndex { buckets: vec![Bucket::new(); cells.count()], cells, key, len: 0 }
+        StateIndex {
+            buckets: vec![Bucket::new(); cells.count()],
+            occupancy: Occupancy::new(&cells),
+            cells,
+            key,
+            len: 0,
+        }
     }
 
-    /// Empties every bucket, keeping the allocation.
+    /// Empties every bucket, keeping the allocation, in time that follows the occupied cells.
     pub fn clear(&mut self) {
-        for b in &mut self.buckets {
+        let buckets = &mut self.buckets;
+        self.occupancy.drain(|c| {
+            let b = &mut buckets[c];
             b.keys.clear();
             b.costs.clear();
             b.ids.clear();
             b.states.clear();
-        }
+        });
         self.len = 0;
     }
 
@@ -99,10 +110,12 @@ impl<const NX: usize> StateIndex<NX> {
     /// it is removed (SST never rewires; re-rooting rebuilds the index).
     pub fn insert(&mut self, id: u32, point: &IndexPoint, cost: f64, state: State<NX>) {
         let key = self.key_of(point);
-        let b = &mut self.buckets[self.cells.cell_of(point)];
+        let c = self.cells.coords(point);
+        let b = &mut self.buckets[self.cells.index(&c)];
         // After equal costs: among equals, insertion order is kept.
         let at = b.costs.partition_point(|&c| c <= cost);
         b.insert_at(at, key, cost, id, state);
+        self.occupancy.add(&c);
         self.len += 1;
     }
 
@@ -111,13 +124,24 @@ impl<const NX: usize> StateIndex<NX> {
     /// rest of its bucket, which for a re-rooted tree of 10⁵ nodes adds up to gigabytes).
     pub fn rebuild(&mut self, items: impl IntoIterator<Item = (u32, IndexPoint, f64, State<NX>)>) {
         self.clear();
+        let mut filled = Vec::new();
         for (id, point, cost, state) in items {
             let key = self.key_of(&point);
-            let b = &mut self.buckets[self.cells.cell_of(&point)];
+            let c = self.cells.coords(&point);
+            let at = self.cells.index(&c);
+            let b = &mut self.buckets[at];
+            if b.keys.is_empty() {
+                filled.push(at);
+            }
             b.insert_at(b.keys.len(), key, cost, id, state);
+            self.occupancy.add(&c);
             self.len += 1;
         }
-        for b in self.buckets.iter_mut().filter(|b| !b.costs.is_sorted()) {
+        for at in filled {
+            let b = &mut self.buckets[at];
+            if b.costs.is_sorted() {
+                continue;
+            }
             let mut order: Vec<usize> = (0..b.costs.len()).collect();
             // Equal costs keep their order, as `insert` places a node after its equals.
             order.sort_by(|&i, &j| b.costs[i].total_cmp(&b.costs[j]));
@@ -130,7 +154,9 @@ impl<const NX: usize> StateIndex<NX> {
 
     /// Removes `id`, which must have been inserted at `point` with `cost`.
     pub fn remove(&mut self, id: u32, point: &IndexPoint, cost: f64) {
-        let b = &mut self.buckets[self.cells.cell_of(point)];
+        let c = self.cells.coords(point);
+        self.occupancy.remove(&c);
+        let b = &mut self.buckets[self.cells.index(&c)];
         let from = b.costs.partition_point(|&c| c < cost);
         let at = from + b.ids[from..].iter().position(|&x| x == id).expect("removing an id that is not in the index");
         b.keys.remove(at);
@@ -185,7 +211,7 @@ impl<const NX: usize> StateIndex<NX> {
         // With the sum of group norms, a node is no nearer than its cell's gap plus its
         // distance on the key axis: most are passed over without reading their state.
         let narrow = self.key.is_some() && weight == 1.0;
-        self.cells.nearest(q, weight, |c, gap, best| {
+        self.occupancy.nearest(&self.cells, q, weight, |c, gap, best| {
             let b = &self.buckets[c];
             for (i, s) in b.states.iter().enumerate() {
                 if narrow && best.is_some_and(|(_, bd)| gap + (b.keys[i] - key).abs() > bd * (1.0 + SLACK)) {
@@ -209,51 +235,59 @@ mod tests {
 
     /// Oracle: best_near and nearest equal brute force over the live items, with removals,
     /// for a two-group metric (position norm + velocity norm, as the double integrator's)
-    /// indexed by position cells and sorted by x velocity.
+    /// indexed by position cells and sorted by x velocity; from a lone node to a crowd, on
+    /// the box and on one of 4× the area.
     #[test]
     fn matches_brute_force() {
-        let lo = [-3.0, -3.0, 0.0, -0.5, -0.5, -0.5];
-        let hi = [3.0, 3.0, 3.0, 0.5, 0.5, 0.5];
-        let cells = Cells::new(3, &lo, &hi, 0.5, [false; MAX_DIMS]);
-        let mut index = StateIndex::<6>::new(cells, [0, 0, 0, 1, 1, 1], [true; 6]);
-        assert_eq!(index.key, Some(3));
-        let mut rng = stream(21, 0);
-        let sample = |rng: &mut aura_model::rng::Rng| {
-            State::<6>::from_fn(|i, _| {
-                if i < 3 {
-                    rng.random_range(lo[i] - 0.3..hi[i] + 0.3)
-                } else {
-                    rng.random_range(-0.5..0.5)
-                }
-            })
-        };
-        let point = |s: &State<6>| -> IndexPoint { std::array::from_fn(|i| s[i]) };
-        let items: Vec<(State<6>, f64)> = (0..3000).map(|_| (sample(&mut rng), rng.random::<f64>())).collect();
-        for (id, (s, c)) in items.iter().enumerate() {
-            index.insert(id as u32, &point(s), *c, *s);
-        }
-        for id in (0..3000).step_by(5) {
-            index.remove(id as u32, &point(&items[id].0), items[id].1);
-        }
-        assert_eq!(index.len, 2400);
-        let live = || (0..3000usize).filter(|id| id % 5 != 0);
-        // A bulk rebuild holds the same nodes in the same order.
-        let mut bulk = index.clone();
-        bulk.rebuild(live().map(|i| (i as u32, point(&items[i].0), items[i].1, items[i].0)));
-        assert_eq!(bulk.len, index.len);
-        for (a, b) in bulk.buckets.iter().zip(&index.buckets) {
-            assert_eq!((&a.ids, &a.keys, &a.costs), (&b.ids, &b.keys, &b.costs));
-        }
-        for _ in 0..300 {
-            let q = sample(&mut rng);
-            let dist = |s: &State<6>| {
-                let d = s - q;
-                d.fixed_rows::<3>(0).norm() + d.fixed_rows::<3>(3).norm()
+        for (n, scale) in [1usize, 10, 100, 3000].into_iter().flat_map(|n| [(n, 1.0), (n, 2.0)]) {
+            let mut lo = [-3.0, -3.0, 0.0, -0.5, -0.5, -0.5];
+            let mut hi = [3.0, 3.0, 3.0, 0.5, 0.5, 0.5];
+            for i in 0..2 {
+                (lo[i], hi[i]) = (lo[i] * scale, hi[i] * scale);
+            }
+            let cells = Cells::new(3, &lo, &hi, 0.5, [false; MAX_DIMS]);
+            let mut index = StateIndex::<6>::new(cells, [0, 0, 0, 1, 1, 1], [true; 6]);
+            assert_eq!(index.key, Some(3));
+            let mut rng = stream(21, n as u64 + scale as u64);
+            let sample = |rng: &mut aura_model::rng::Rng| {
+                State::<6>::from_fn(|i, _| {
+                    if i < 3 {
+                        rng.random_range(lo[i] - 0.3..hi[i] + 0.3)
+                    } else {
+                        rng.random_range(-0.5..0.5)
+                    }
+                })
             };
-            let brute = live().filter(|&i| dist(&items[i].0) <= 0.5).min_by(|&a, &b| items[a].1.total_cmp(&items[b].1));
-            assert_eq!(index.best_near(&point(&q), 0.5, |s| dist(s) <= 0.5).map(|(id, _)| id as usize), brute);
-            let nearest = live().map(|i| dist(&items[i].0)).fold(f64::INFINITY, f64::min);
-            assert_eq!(index.nearest(&point(&q), 1.0, dist).unwrap().1, nearest);
+            let point = |s: &State<6>| -> IndexPoint { std::array::from_fn(|i| s[i]) };
+            let items: Vec<(State<6>, f64)> = (0..n).map(|_| (sample(&mut rng), rng.random::<f64>())).collect();
+            for (id, (s, c)) in items.iter().enumerate() {
+                index.insert(id as u32, &point(s), *c, *s);
+            }
+            let removed = |id: usize| n >= 10 && id % 5 == 0;
+            for id in (0..n).filter(|&id| removed(id)) {
+                index.remove(id as u32, &point(&items[id].0), items[id].1);
+            }
+            let live = || (0..n).filter(|&id| !removed(id));
+            assert_eq!(index.len, live().count());
+            // A bulk rebuild holds the same nodes in the same order.
+            let mut bulk = index.clone();
+            bulk.rebuild(live().map(|i| (i as u32, point(&items[i].0), items[i].1, items[i].0)));
+            assert_eq!(bulk.len, index.len);
+            for (a, b) in bulk.buckets.iter().zip(&index.buckets) {
+                assert_eq!((&a.ids, &a.keys, &a.costs), (&b.ids, &b.keys, &b.costs));
+            }
+            for _ in 0..300 {
+                let q = sample(&mut rng);
+                let dist = |s: &State<6>| {
+                    let d = s - q;
+                    d.fixed_rows::<3>(0).norm() + d.fixed_rows::<3>(3).norm()
+                };
+                let brute =
+                    live().filter(|&i| dist(&items[i].0) <= 0.5).min_by(|&a, &b| items[a].1.total_cmp(&items[b].1));
+                assert_eq!(index.best_near(&point(&q), 0.5, |s| dist(s) <= 0.5).map(|(id, _)| id as usize), brute);
+                let nearest = live().map(|i| dist(&items[i].0)).fold(f64::INFINITY, f64::min);
+                assert_eq!(index.nearest(&point(&q), 1.0, dist).unwrap().1, nearest, "{n} nodes, scale {scale}");
+            }
         }
     }
 
