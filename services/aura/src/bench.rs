@@ -10,11 +10,16 @@ pub enum BenchCommand {
     /// Every planner on every shipped scene over several seeds: iteration rate, time to
     /// first solution, cost at 1, 5, 10 and 20 s (medians), beside the OMPL anchors.
     Planners(crate::bench_planners::PlannerBenchArgs),
+    /// Cost of one serial iteration against the size of the tree (10 … 10⁵ nodes), every
+    /// planner on the shipped scenes and their 4×-area versions.
+    #[command(long_about = crate::bench_tree_sizes::LONG_ABOUT)]
+    TreeSizes(crate::bench_tree_sizes::TreeSizeBenchArgs),
 }
 
 pub fn run(cmd: BenchCommand) -> Result<ExitCode> {
     match cmd {
         BenchCommand::Optimiser(a) => crate::bench_optimiser::run(a),
         BenchCommand::Planners(a) => crate::bench_planners::run(a),
+        BenchCommand::TreeSizes(a) => crate::bench_tree_sizes::run(a),
     }
 }

@@ -51,13 +51,20 @@ struct Variant {
 const OMPL_SST: [(&str, f64, f64, [f64; 3]); 2] =
     [("car_two_routes", 10_800.0, 1.33, [17.8, 17.5, 15.8]), ("di_boxes", 7_500.0, 1.23, [9.2, 8.6, 7.6])];
 
+/// The two shipped benchmark scenes.
+pub(crate) const SHIPPED_SCENES: [&str; 2] = ["config/scenes/car_two_routes.toml", "config/scenes/di_boxes.toml"];
+
+/// A progress bar over `total` benchmark runs (the message names the current one).
+pub(crate) fn runs_bar(total: u64) -> ProgressBar {
+    let bar = ProgressBar::new(total);
+    bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {msg} (eta {eta})").expect("template"));
+    bar
+}
+
 pub fn run(args: PlannerBenchArgs) -> Result<ExitCode> {
     anyhow::ensure!(args.seeds >= 1 && args.time > 0.0, "--seeds and --time must be positive");
-    let scenes = if args.scenes.is_empty() {
-        vec![PathBuf::from("config/scenes/car_two_routes.toml"), PathBuf::from("config/scenes/di_boxes.toml")]
-    } else {
-        args.scenes.clone()
-    };
+    let scenes =
+        if args.scenes.is_empty() { SHIPPED_SCENES.iter().map(PathBuf::from).collect() } else { args.scenes.clone() };
     let variants: Vec<Variant> = [
         Variant { label: "sst", kind: PlannerKind::Sst, batch: 1, parallel: false },
         Variant { label: "sst-parallel", kind: PlannerKind::Sst, batch: args.batch, parallel: true },
@@ -72,8 +79,7 @@ pub fn run(args: PlannerBenchArgs) -> Result<ExitCode> {
     let mut raw = std::fs::File::create(&raw_path).with_context(|| format!("cannot write {}", raw_path.display()))?;
     let per_scene = variants.len() as u64 + u64::from(args.ompl.is_some());
     let total = scenes.len() as u64 * per_scene * args.seeds;
-    let bar = ProgressBar::new(total);
-    bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {msg} (eta {eta})").expect("template"));
+    let bar = runs_bar(total);
     let mut rows = Vec::new();
     for path in &scenes {
         let scene = Scene::load(path)?;
@@ -136,6 +142,7 @@ fn run_ompl(anchor: &std::path::Path, scene: &std::path::Path, seconds: f64, see
         seconds: num("seconds").unwrap_or(0.0),
         iterations_per_second: num("iterations_per_second").unwrap_or(0.0),
         first_solution_s: num("first_solution_s"),
+        first_solution_iterations: v["first_solution_iterations"].as_u64(),
         cost: num("cost"),
         cost_at: v["cost_at"]
             .as_array()
@@ -174,7 +181,7 @@ struct Row {
 
 /// Median of the values, `None` if fewer than half the runs have one (an unsolved run
 /// counts as +∞, as OMPL's benchmark tools do).
-fn median_with_failures(values: &[Option<f64>]) -> Option<f64> {
+pub(crate) fn median_with_failures(values: &[Option<f64>]) -> Option<f64> {
     let mut v: Vec<f64> = values.iter().map(|x| x.unwrap_or(f64::INFINITY)).collect();
     v.sort_by(f64::total_cmp);
     let m = if v.len() % 2 == 1 { v[v.len() / 2] } else { 0.5 * (v[v.len() / 2 - 1] + v[v.len() / 2]) };
@@ -201,7 +208,7 @@ impl Row {
     }
 }
 
-fn fmt(v: Option<f64>, digits: usize) -> String {
+pub(crate) fn fmt(v: Option<f64>, digits: usize) -> String {
     v.map_or("—".into(), |x| format!("{x:.digits$}"))
 }
 

@@ -6,6 +6,7 @@ use std::process::ExitCode;
 mod bench;
 mod bench_optimiser;
 mod bench_planners;
+mod bench_tree_sizes;
 mod experiment;
 mod launch;
 mod plan;
@@ -29,7 +30,7 @@ enum Command {
         #[command(subcommand)]
         command: experiment::ExperimentCommand,
     },
-    /// Benchmarks: the planners, the recovery optimiser.
+    /// Benchmarks: the planners, iteration cost against tree size, the recovery optimiser.
     Bench {
         #[command(subcommand)]
         command: bench::BenchCommand,

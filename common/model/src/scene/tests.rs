@@ -17,7 +17,7 @@ fn broken(edit: impl FnOnce(&mut serde_json::Value)) -> SceneError {
 
 #[test]
 fn toml_and_neutral_json_give_the_same_scenes() {
-    for name in ["car_two_routes", "di_boxes"] {
+    for name in ["car_two_routes", "di_boxes", "car_wide", "di_wide"] {
         let t = Scene::load(config(&format!("{name}.toml"))).unwrap();
         let j = Scene::load(config(&format!("neutral/{name}.json"))).unwrap();
         assert_eq!(Scene { source: PathBuf::new(), ..t }, Scene { source: PathBuf::new(), ..j }, "{name}");
