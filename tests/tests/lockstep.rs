@@ -1,7 +1,33 @@
 //! Lockstep runs of each scenario reach the goal, and two runs with the same seed write
-//! byte-identical trajectories.
+//! byte-identical trajectories; cycles.csv splits every replanner cycle into re-root and
+//! search.
 use aura_tests::*;
 use std::time::Duration;
+
+/// Every replanner cycle has a work row with its kind, iterations and time split.
+fn check_replanner_split(cycles_csv: &str, cycles: usize) {
+    let mut lines = cycles_csv.lines();
+    let header: Vec<&str> = lines.next().expect("a header").split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no `{name}` column"));
+    let (m, w, c, done) = (col("module"), col("what"), col("cycle"), col("done"));
+    let (kind, reroot, search, nodes) = (col("replan"), col("reroot_ns"), col("search_ns"), col("tree_nodes"));
+    let mut seen = Vec::new();
+    for line in lines {
+        let f: Vec<&str> = line.split(',').collect();
+        if f[m] != "replanner" || f[w] != "work" {
+            assert!(f[kind].is_empty() && f[search].is_empty(), "only replanner work is split: {line}");
+            continue;
+        }
+        let n = |i: usize| f[i].parse::<u64>().unwrap_or_else(|_| panic!("column {} in {line}", header[i]));
+        let expected: &[&str] = if f[c] == "0" { &["restart", "continue"] } else { &["reroot", "restart"] };
+        assert!(expected.contains(&f[kind]), "cycle {}: replan `{}`", f[c], f[kind]);
+        assert!(n(done) > 0 && n(search) > 0 && n(nodes) > 0, "{line}");
+        let _ = n(reroot);
+        seen.push(n(c));
+    }
+    seen.dedup();
+    assert_eq!(seen, (0..=cycles as u64).collect::<Vec<_>>(), "one replanner cycle per target");
+}
 
 fn run_twice(base: &str) {
     let tmp = Scratch::new("lockstep");
@@ -20,6 +46,7 @@ fn run_twice(base: &str) {
         for f in ["cycles.csv", "picture.svg", "scenario.toml", "scene.json"] {
             assert!(run.out.join(f).exists(), "{f} written");
         }
+        check_replanner_split(&run.file("cycles.csv"), cycles.len());
         trajectories.push(t);
     }
     assert!(trajectories[0] == trajectories[1], "{base}: the same seed gave different trajectories");

@@ -254,9 +254,32 @@ pub fn what_name(what: u32) -> &'static str {
 /// rejected state).
 pub const FLAG_SAFE_HOLD: u32 = 1;
 
+/// [`Report::replan`]: not a replanner's work span.
+pub const REPLAN_NONE: u32 = 0;
+/// [`Report::replan`]: re-rooted at the target and continued the search.
+pub const REPLAN_REROOT: u32 = 1;
+/// [`Report::replan`]: a restart target at the root it already had: the search continued.
+pub const REPLAN_CONTINUE: u32 = 2;
+/// [`Report::replan`]: a restart target: planned afresh (offline phase, restart plan).
+pub const REPLAN_RESTART: u32 = 3;
+/// [`Report::replan`]: a re-root target not in the tree (a restarted process): planned
+/// afresh with the offline budget.
+pub const REPLAN_FRESH: u32 = 4;
+
+/// The name of a [`Report::replan`] code (CSV and `aura trace`); "" for none.
+pub fn replan_name(replan: u32) -> &'static str {
+    match replan {
+        REPLAN_REROOT => "reroot",
+        REPLAN_CONTINUE => "continue",
+        REPLAN_RESTART => "restart",
+        REPLAN_FRESH => "fresh",
+        _ => "",
+    }
+}
+
 /// One span of one module in one cycle: its work (start, end, budget, what it got done)
 /// or a bus hop (publish stamp → receipt).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[repr(C)]
 #[type_name("AuraReport")]
 pub struct Report {
@@ -268,7 +291,14 @@ pub struct Report {
     pub budget: u64,
     pub done: u64,
     pub flags: u32,
-    pub _pad: u32,
+    /// A replanner's work span: how it got its tree (`REPLAN_*`); the split below is
+    /// what tells re-rooting cost from search speed.
+    pub replan: u32,
+    /// Finding the target node and re-rooting there (or restarting the planner).
+    pub reroot_ns: u64,
+    /// The planner's search for the cycle's budget (`done` iterations).
+    pub search_ns: u64,
+    pub tree_nodes: u64,
 }
 
 /// [`CycleRecord::source`] and the fallbacks taken.
@@ -443,5 +473,6 @@ mod tests {
         assert_eq!(size_of::<PlantState>(), 32 + 72);
         assert_eq!(size_of::<Actuation>(), 32 + 8 + 72 + 16);
         assert_eq!(size_of::<Observation>(), 32 + 8 + 72 + 16);
+        assert_eq!(size_of::<Report>(), 32 + 8 + 32 + 8 + 24);
     }
 }

@@ -45,10 +45,8 @@ pub fn run(ctx: Ctx) -> Result<Exit> {
             what: WHAT_WORK,
             start_ns: monotonic_ns(),
             end_ns: monotonic_ns(),
-            budget: 0,
-            done: 0,
             flags: FLAG_SAFE_HOLD,
-            _pad: 0,
+            ..Report::default()
         });
         Ok(())
     };

@@ -102,6 +102,10 @@ pub struct PlanAnswer {
     /// The budget and its unit, for the work report.
     pub budget: u64,
     pub unit: u32,
+    /// How the tree was obtained (`REPLAN_*`), and the time to do so vs. the search's.
+    pub replan: u32,
+    pub reroot_ns: u64,
+    pub search_ns: u64,
 }
 
 impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, S> {
@@ -121,6 +125,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
         let root = from_bus::<NX>(&t.root);
         let planner = &mut self.planner;
         let mut fresh = 0;
+        let reroot_start = monotonic_ns();
         // A restart from the root it already has (a hold that found nothing yet)
         // continues that search rather than repeating it.
         let same_root = self.has_tree && planner.tree().state(planner.tree().root()) == &root;
@@ -130,26 +135,29 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
             None
         };
         let seconds = if t.kind == TARGET_RESTART { f.replan.restart_seconds } else { f.dt * f.replan.fraction };
-        let b = match found {
+        let (b, replan) = match found {
             Some(id) => {
                 planner.reroot(id).map_err(|e| crate::error::other(format!("re-root: {e}")))?;
-                budget(&self.scenario, t.planner_iterations, t.deadline_ns, seconds)
+                let replan = if t.kind == TARGET_RESTART { REPLAN_CONTINUE } else { REPLAN_REROOT };
+                (budget(&self.scenario, t.planner_iterations, t.deadline_ns, seconds), replan)
             }
             None if t.kind == TARGET_RESTART => {
                 planner.restart(root);
-                budget(&self.scenario, t.planner_iterations, t.deadline_ns, f.replan.restart_seconds)
+                (budget(&self.scenario, t.planner_iterations, t.deadline_ns, f.replan.restart_seconds), REPLAN_RESTART)
             }
             None => {
                 tracing::warn!("the target root is not in this tree: planning afresh from it");
                 fresh = 1;
                 planner.restart(root);
-                budget(&self.scenario, f.offline.iterations, 0, f.offline.seconds)
+                (budget(&self.scenario, f.offline.iterations, 0, f.offline.seconds), REPLAN_FRESH)
             }
         };
         // Counted after a restart, which resets the planner's iteration count.
         let before = planner.iterations();
         let start = monotonic_ns();
+        let reroot_ns = start - reroot_start;
         let progress = planner.run(b);
+        let search_ns = monotonic_ns().saturating_sub(start);
         self.has_tree = true;
         let set = plan_set(planner.as_ref(), f.replan.plans);
         let (n, entries) = plans::encode(&set, f.limits.max_path, f.limits.max_children);
@@ -162,6 +170,8 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
             ?progress,
             plans = n,
             iterations = done,
+            reroot_us = reroot_ns / 1000,
+            search_us = search_ns / 1000,
             nodes = planner.tree().len(),
             best = set.first().map(|p| p.cost),
             "plan set ready"
@@ -175,6 +185,9 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
             entries,
             budget: budget_n,
             unit,
+            replan,
+            reroot_ns,
+            search_ns,
         })
     }
 
@@ -254,7 +267,20 @@ impl service::SystemBody for Job {
                     },
                     &a.entries,
                 )?;
-                ctx.report_span(cycle, WHAT_WORK, start, monotonic_ns(), a.budget, a.unit, a.iterations);
+                ctx.report(Report {
+                    header: ctx.bus.header(cycle),
+                    unit: a.unit,
+                    what: WHAT_WORK,
+                    start_ns: start,
+                    end_ns: monotonic_ns(),
+                    budget: a.budget,
+                    done: a.iterations,
+                    flags: 0,
+                    replan: a.replan,
+                    reroot_ns: a.reroot_ns,
+                    search_ns: a.search_ns,
+                    tree_nodes: a.tree_nodes,
+                });
                 tracing::info!(plans = a.plans, "plan set sent");
             }
             ctx.heartbeat(0);

@@ -150,8 +150,7 @@ impl Ctx {
             end_ns,
             budget,
             done,
-            flags: 0,
-            _pad: 0,
+            ..Report::default()
         });
     }
 

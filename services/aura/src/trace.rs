@@ -1,5 +1,8 @@
 //! `aura trace RUN_DIR...`: percentiles of every module's work, the synchroniser's decision
-//! and every bus hop, from the runs' cycles.csv (several runs are pooled).
+//! and every bus hop, and the replanner's re-root/search split, from the runs' cycles.csv
+//! (several runs are pooled).
+mod replan;
+
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::collections::BTreeMap;
@@ -19,21 +22,44 @@ fn quantile(sorted: &[f64], q: f64) -> f64 {
     sorted[rank - 1]
 }
 
+/// cycles.csv split into its header and rows, every row as long as the header.
+struct Csv<'a> {
+    header: Vec<&'a str>,
+    rows: Vec<Vec<&'a str>>,
+}
+
+impl<'a> Csv<'a> {
+    fn parse(csv: &'a str) -> Result<Csv<'a>> {
+        let mut lines = csv.lines();
+        let header: Vec<&str> = lines.next().context("cycles.csv is empty")?.split(',').collect();
+        let mut rows = Vec::new();
+        for (i, line) in lines.enumerate() {
+            let f: Vec<&str> = line.split(',').collect();
+            if f.len() != header.len() {
+                bail!("cycles.csv line {}: {} fields, expected {}", i + 2, f.len(), header.len());
+            }
+            rows.push(f);
+        }
+        Ok(Csv { header, rows })
+    }
+
+    fn col(&self, name: &str) -> Result<usize> {
+        self.header.iter().position(|h| *h == name).with_context(|| format!("cycles.csv has no `{name}` column"))
+    }
+}
+
+/// A field as a number, naming the line and column when it is not one.
+fn parse<T: std::str::FromStr>(row: usize, name: &str, field: &str) -> Result<T> {
+    field.parse().ok().with_context(|| format!("cycles.csv line {}: {name} `{field}`", row + 2))
+}
+
 /// Durations in µs per (module, what) from cycles.csv text.
 fn durations(csv: &str) -> Result<BTreeMap<(String, String), Vec<f64>>> {
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().context("cycles.csv is empty")?.split(',').collect();
-    let col = |name: &str| {
-        header.iter().position(|h| *h == name).with_context(|| format!("cycles.csv has no `{name}` column"))
-    };
-    let (m, w, d) = (col("module")?, col("what")?, col("duration_us")?);
+    let csv = Csv::parse(csv)?;
+    let (m, w, d) = (csv.col("module")?, csv.col("what")?, csv.col("duration_us")?);
     let mut out: BTreeMap<(String, String), Vec<f64>> = BTreeMap::new();
-    for (i, line) in lines.enumerate() {
-        let f: Vec<&str> = line.split(',').collect();
-        if f.len() != header.len() {
-            bail!("cycles.csv line {}: {} fields, expected {}", i + 2, f.len(), header.len());
-        }
-        let v: f64 = f[d].parse().with_context(|| format!("cycles.csv line {}: duration `{}`", i + 2, f[d]))?;
+    for (i, f) in csv.rows.iter().enumerate() {
+        let v: f64 = parse(i, "duration", f[d])?;
         // A hop is named by its message; the receiver is in the module column.
         let key = if f[w].starts_with("hop:") {
             ("bus".to_string(), format!("{} → {}", f[w], f[m]))
@@ -70,17 +96,24 @@ fn table(groups: &BTreeMap<(String, String), Vec<f64>>) -> String {
 
 pub fn run(args: TraceArgs) -> Result<ExitCode> {
     let mut groups: BTreeMap<(String, String), Vec<f64>> = BTreeMap::new();
+    let mut splits: BTreeMap<&'static str, Vec<replan::Split>> = BTreeMap::new();
     for dir in &args.run_dirs {
         let path = dir.join("cycles.csv");
         let csv = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
         for (k, v) in durations(&csv).with_context(|| path.display().to_string())? {
             groups.entry(k).or_default().extend(v);
         }
+        for (k, v) in replan::splits(&csv).with_context(|| path.display().to_string())? {
+            splits.entry(k).or_default().extend(v);
+        }
     }
     if groups.is_empty() {
         bail!("no spans recorded in {} run(s)", args.run_dirs.len());
     }
     print!("{}", table(&groups));
+    if !splits.is_empty() {
+        print!("\n{}", replan::table(&splits));
+    }
     Ok(ExitCode::SUCCESS)
 }
 

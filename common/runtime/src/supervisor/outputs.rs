@@ -96,17 +96,25 @@ pub fn trajectory_csv(records: &BTreeMap<u64, CycleRecord>, nx: usize, nu: usize
     s
 }
 
-/// cycles.csv: per cycle and module, each work span, decision and bus hop.
+/// cycles.csv: per cycle and module, each work span, decision and bus hop; a replanner's
+/// work span also splits its time into re-root and search.
 pub fn cycles_csv(reports: &[Report], t0_ns: u64) -> String {
     let mut rows: Vec<&Report> = reports.iter().collect();
     rows.sort_by_key(|r| (r.header.cycle, r.header.sender, r.what, r.start_ns));
-    let mut s = String::from("cycle,module,what,start_s,end_s,duration_us,budget,unit,done,flags\n");
+    let mut s = String::from(
+        "cycle,module,what,start_s,end_s,duration_us,budget,unit,done,flags,replan,reroot_ns,search_ns,tree_nodes\n",
+    );
     for r in rows {
         let module = Module::from_u32(r.header.sender).map(|m| m.name()).unwrap_or("unknown");
         let rel = |t: u64| (t as f64 - t0_ns as f64) * 1e-9;
+        // Empty for every span but a replanner's work: a 0 there would read as measured.
+        let split = match r.replan {
+            REPLAN_NONE => ",,,".to_string(),
+            k => format!("{},{},{},{}", replan_name(k), r.reroot_ns, r.search_ns, r.tree_nodes),
+        };
         let _ = writeln!(
             s,
-            "{},{module},{},{:.9},{:.9},{:.3},{},{},{},{}",
+            "{},{module},{},{:.9},{:.9},{:.3},{},{},{},{},{split}",
             r.header.cycle,
             what_name(r.what),
             rel(r.start_ns),
@@ -193,4 +201,31 @@ pub fn write_all(
         "service_restarts": restarts,
     });
     std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&summary).expect("json") + "\n")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_replanner_work_row_carries_its_split_and_others_leave_it_empty() {
+        let at = |module: Module, cycle: u64| Header { sender: module as u32, cycle, ..Header::default() };
+        let work = Report {
+            header: at(Module::Replanner, 1),
+            what: WHAT_WORK,
+            done: 300,
+            replan: REPLAN_REROOT,
+            reroot_ns: 1_500,
+            search_ns: 2_000_000,
+            tree_nodes: 4_321,
+            ..Report::default()
+        };
+        let hop = Report { header: at(Module::Replanner, 1), what: HOP_TARGET, ..Report::default() };
+        let csv = cycles_csv(&[hop, work], 0);
+        let lines: Vec<&str> = csv.lines().collect();
+        assert!(lines[0].ends_with(",flags,replan,reroot_ns,search_ns,tree_nodes"), "{}", lines[0]);
+        assert!(lines[1].ends_with(",300,0,reroot,1500,2000000,4321"), "{}", lines[1]);
+        assert!(lines[2].contains("hop:target") && lines[2].ends_with(",0,,,,"), "{}", lines[2]);
+        assert!(lines.iter().all(|l| l.split(',').count() == 14));
+    }
 }

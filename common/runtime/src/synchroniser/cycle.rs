@@ -421,10 +421,7 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
             what: WHAT_DECISION,
             start_ns: decided_from,
             end_ns: self.command_sent_ns,
-            budget: 0,
-            done: 0,
-            flags: 0,
-            _pad: 0,
+            ..Report::default()
         });
         Ok(Some(next))
     }
