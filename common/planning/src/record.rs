@@ -22,6 +22,8 @@ pub struct RunRecord {
     pub seconds: f64,
     pub iterations_per_second: f64,
     pub first_solution_s: Option<f64>,
+    /// Iterations done when the first solution was found.
+    pub first_solution_iterations: Option<u64>,
     pub cost: Option<f64>,
     /// (checkpoint s, best cost then or None) for every checkpoint reached.
     pub cost_at: Vec<(f64, Option<f64>)>,
@@ -80,6 +82,7 @@ pub fn run_recorded<const NX: usize, const NU: usize, S: System<NX, NU>>(
         seconds,
         iterations_per_second: iterations as f64 / seconds.max(1e-9),
         first_solution_s: improvements.first().map(|i| i.0),
+        first_solution_iterations: planner.improvements().get(first_improvement).map(|i| i.iteration - first_iteration),
         cost: planner.best().map(|b| b.cost),
         cost_at,
         improvements,

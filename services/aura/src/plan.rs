@@ -138,6 +138,7 @@ fn plan_json<const NX: usize, const NU: usize, S: System<NX, NU>>(
         "seconds": r.seconds,
         "iterations_per_second": r.iterations_per_second,
         "first_solution_s": r.first_solution_s,
+        "first_solution_iterations": r.first_solution_iterations,
         "cost": r.cost,
         "cost_at": cost_at,
         "improvements": r.improvements,

@@ -2,7 +2,8 @@
 // planners --ompl`. Same propagator (closed-form car arc, exact double integrator), same
 // metric (OMPL compound-space distance with the scene's weights), same radii, goal bias,
 // control duration (propagation step = collision step, min = max duration) and validity.
-// Prints one JSON line: iterations, seconds, first_solution_s, cost, cost_at.
+// Prints one JSON line: iterations, seconds, first_solution_s, cost, cost_at,
+// first_solution_iterations (both read at the end of a 50 ms slice).
 //
 // Build: g++ -O2 -std=c++17 sst_anchor.cpp -I/usr/include/ompl-1.5 -I/usr/include/eigen3 -lompl -o sst_anchor
 // Run:   ./sst_anchor SCENE.json SECONDS SEED
@@ -172,6 +173,7 @@ int main(int argc, char **argv) {
     json cost_at = json::array();
     size_t next = 0;
     double first = -1, cost = -1;
+    long long first_iterations = -1;
     auto t0 = std::chrono::steady_clock::now();
     auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
     while (elapsed() < seconds) {
@@ -187,7 +189,7 @@ int main(int argc, char **argv) {
             double c = 0;
             for (size_t i = 1; i < states.size(); ++i) c += si->distance(states[i - 1], states[i]);
             cost = cost < 0 ? c : std::min(cost, c);
-            if (first < 0) first = elapsed();
+            if (first < 0) first = elapsed(), first_iterations = g_iterations;
         }
         while (next < 6 && elapsed() >= checkpoints[next]) {
             cost_at.push_back({checkpoints[next], cost < 0 ? json(nullptr) : json(cost)});
@@ -197,7 +199,8 @@ int main(int argc, char **argv) {
     double t = elapsed();
     json out = {{"iterations", g_iterations}, {"seconds", t}, {"iterations_per_second", g_iterations / t},
                 {"first_solution_s", first < 0 ? json(nullptr) : json(first)}, {"cost", cost < 0 ? json(nullptr) : json(cost)},
-                {"cost_at", cost_at}};
+                {"cost_at", cost_at},
+                {"first_solution_iterations", first_iterations < 0 ? json(nullptr) : json(first_iterations)}};
     std::cout << out.dump() << std::endl;
     return 0;
 }
