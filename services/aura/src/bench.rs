@@ -14,6 +14,11 @@ pub enum BenchCommand {
     /// planner on the shipped scenes and their 4×-area versions.
     #[command(long_about = crate::bench_tree_sizes::LONG_ABOUT)]
     TreeSizes(crate::bench_tree_sizes::TreeSizeBenchArgs),
+    /// One in-process replanning session (offline, then N × find next root, re-root, search):
+    /// re-root and search time per cycle, search rate against a fresh planner's, SST's
+    /// witnesses per tree node, memory.
+    #[command(long_about = crate::bench_replan::LONG_ABOUT)]
+    Replan(crate::bench_replan::ReplanBenchArgs),
 }
 
 pub fn run(cmd: BenchCommand) -> Result<ExitCode> {
@@ -21,5 +26,6 @@ pub fn run(cmd: BenchCommand) -> Result<ExitCode> {
         BenchCommand::Optimiser(a) => crate::bench_optimiser::run(a),
         BenchCommand::Planners(a) => crate::bench_planners::run(a),
         BenchCommand::TreeSizes(a) => crate::bench_tree_sizes::run(a),
+        BenchCommand::Replan(a) => crate::bench_replan::run(a),
     }
 }

@@ -6,6 +6,7 @@ use std::process::ExitCode;
 mod bench;
 mod bench_optimiser;
 mod bench_planners;
+mod bench_replan;
 mod bench_tree_sizes;
 mod experiment;
 mod launch;
@@ -30,7 +31,8 @@ enum Command {
         #[command(subcommand)]
         command: experiment::ExperimentCommand,
     },
-    /// Benchmarks: the planners, iteration cost against tree size, the recovery optimiser.
+    /// Benchmarks: the planners, iteration cost against tree size, a replanning session, the
+    /// recovery optimiser.
     Bench {
         #[command(subcommand)]
         command: bench::BenchCommand,

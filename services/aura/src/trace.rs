@@ -17,7 +17,7 @@ pub struct TraceArgs {
 }
 
 /// The `q`-quantile (0..=1) of sorted values, nearest rank.
-fn quantile(sorted: &[f64], q: f64) -> f64 {
+pub(crate) fn quantile(sorted: &[f64], q: f64) -> f64 {
     let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
     sorted[rank - 1]
 }
