@@ -57,7 +57,7 @@ impl<T: Copy> Grid<T> {
     /// Empties every cell, keeping the allocation, in time that follows the occupied cells.
     pub fn clear(&mut self) {
         let items = &mut self.items;
-        self.occupancy.drain(|c| items[c].clear());
+        self.occupancy.drain(self.len, |c| items[c].clear());
         self.len = 0;
     }
 
@@ -184,7 +184,7 @@ mod tests {
     fn periodic_axis_matches_brute_force() {
         let period = std::f64::consts::TAU * 0.5;
         for (n, scale) in COUNTS.into_iter().flat_map(|n| [(n, 1.0), (n, 2.0)]) {
-            let (min, max) = ([-2.0 * scale, -1.0 * scale, -0.5 * period], [2.0 * scale, 1.0 * scale, 0.5 * period]);
+            let (min, max) = ([-2.0 * scale, -scale, -0.5 * period], [2.0 * scale, scale, 0.5 * period]);
             let mut g = Grid::with_periodic(3, &min, &max, 0.3, [false, false, true, false, false, false]);
             let dist = |a: &[f64; 3], b: &[f64; 3]| {
                 let mut d = (a[2] - b[2]).abs() % period;

@@ -28,6 +28,8 @@ impl Level {
 /// Occupancy counts of a grid at every power-of-two coarsening.
 #[derive(Debug, Clone)]
 pub struct Occupancy {
+    /// How many leading axes are cut into cells (a block has up to 2^dims children).
+    dims: usize,
     levels: Vec<Level>,
 }
 
@@ -52,7 +54,7 @@ impl Occupancy {
                 break;
             }
         }
-        Occupancy { levels }
+        Occupancy { dims: cells.dims(), levels }
     }
 
     /// Counts one more item in the cell at `coords` (from [`Cells::coords`]).
@@ -65,10 +67,7 @@ impl Occupancy {
 
     /// Counts one item less in the cell at `coords`, which must hold one.
     pub fn remove(&mut self, coords: &[usize; MAX_DIMS]) {
-        for (shift, level) in self.levels.iter_mut().enumerate() {
-            let at = level.index(coords, shift);
-            level.items[at] -= 1;
-        }
+        self.remove_n(coords, 1);
     }
 
     /// Whether no cell holds an item.
@@ -76,27 +75,67 @@ impl Occupancy {
         self.levels.last().is_none_or(|top| top.items[0] == 0)
     }
 
-    /// Calls `f` with every occupied cell and resets every count to zero, in time that
-    /// follows the occupied cells rather than all cells.
-    pub fn drain(&mut self, mut f: impl FnMut(usize)) {
-        let top = self.levels.len() - 1;
-        self.drain_block(top, [0; MAX_DIMS], &mut f);
+    /// The occupied cells, in cell order. With few `items` the search descends into
+    /// occupied blocks only; with many, a linear pass over the cells is cheaper (a descent
+    /// costs levels × 2^dims steps per item).
+    pub fn occupied(&self, items: usize) -> Vec<usize> {
+        let mut cells = Vec::new();
+        if self.descends(items) {
+            self.collect_block(self.levels.len() - 1, [0; MAX_DIMS], &mut cells);
+        } else {
+            cells.extend(self.levels[0].items.iter().enumerate().filter(|(_, &n)| n != 0).map(|(c, _)| c));
+        }
+        cells
     }
 
-    fn drain_block(&mut self, level: usize, block: [usize; MAX_DIMS], f: &mut impl FnMut(usize)) {
+    fn descends(&self, items: usize) -> bool {
+        items.saturating_mul(self.levels.len() << self.dims) < self.levels[0].items.len() / 4
+    }
+
+    fn collect_block(&self, level: usize, block: [usize; MAX_DIMS], cells: &mut Vec<usize>) {
         let at = self.levels[level].index(&block, 0);
         if self.levels[level].items[at] == 0 {
             return;
         }
-        self.levels[level].items[at] = 0;
         if level == 0 {
-            return f(at);
+            return cells.push(at);
         }
-        let below = &self.levels[level - 1];
-        let mut children = [[0usize; MAX_DIMS]; MAX_CHILDREN];
-        let n = children_of(&block, &below.counts, &mut children);
-        for child in &children[..n] {
-            self.drain_block(level - 1, *child, f);
+        for k in 0..1 << self.dims {
+            if let Some(child) = child(&block, k, &self.levels[level - 1].counts) {
+                self.collect_block(level - 1, child, cells);
+            }
+        }
+    }
+
+    /// The coordinates of cell `cell`.
+    pub fn coords_of(&self, cell: usize) -> [usize; MAX_DIMS] {
+        let l = &self.levels[0];
+        std::array::from_fn(|i| (cell / l.strides[i]) % l.counts[i])
+    }
+
+    /// Calls `f` with every occupied cell and resets every count to zero, in time that
+    /// follows the occupied cells (or a linear pass, when most are).
+    pub fn drain(&mut self, items: usize, mut f: impl FnMut(usize)) {
+        let cells = self.occupied(items);
+        cells.iter().for_each(|&c| f(c));
+        if self.descends(items) {
+            for &c in &cells {
+                let coords = self.coords_of(c);
+                for (shift, level) in self.levels.iter_mut().enumerate() {
+                    let at = level.index(&coords, shift);
+                    level.items[at] = 0;
+                }
+            }
+        } else {
+            self.levels.iter_mut().for_each(|l| l.items.fill(0));
+        }
+    }
+
+    /// Counts `n` items less in the cell at `coords`, which must hold them.
+    pub fn remove_n(&mut self, coords: &[usize; MAX_DIMS], n: u32) {
+        for (shift, level) in self.levels.iter_mut().enumerate() {
+            let at = level.index(coords, shift);
+            level.items[at] -= n;
         }
     }
 
@@ -121,25 +160,18 @@ impl Occupancy {
     }
 }
 
-/// The children of `block` one level down (whose blocks per axis are `counts`): written
-/// into `out`, their number returned.
-fn children_of(
-    block: &[usize; MAX_DIMS],
-    counts: &[usize; MAX_DIMS],
-    out: &mut [[usize; MAX_DIMS]; MAX_CHILDREN],
-) -> usize {
-    out[0] = std::array::from_fn(|i| 2 * block[i]);
-    let mut n = 1;
+/// Child `k` of `block` one level down (whose blocks per axis are `counts`): bit i of `k`
+/// picks the lower or upper half along axis i; `None` past the grid's edge.
+#[inline]
+fn child(block: &[usize; MAX_DIMS], k: usize, counts: &[usize; MAX_DIMS]) -> Option<[usize; MAX_DIMS]> {
+    let mut c = [0; MAX_DIMS];
     for i in 0..MAX_DIMS {
-        if 2 * block[i] + 1 < counts[i] {
-            for k in 0..n {
-                out[n + k] = out[k];
-                out[n + k][i] += 1;
-            }
-            n *= 2;
+        c[i] = 2 * block[i] + ((k >> i) & 1);
+        if c[i] >= counts[i] {
+            return None;
         }
     }
-    n
+    Some(c)
 }
 
 /// One nearest query's fixed inputs.
@@ -155,7 +187,6 @@ impl Search<'_> {
         best.as_ref().is_none_or(|(_, d)| gap2 < (d / self.weight).powi(2))
     }
 
-    #[allow(clippy::too_many_arguments)]
     fn descend<T>(
         &self,
         occupancy: &Occupancy,
@@ -168,14 +199,30 @@ impl Search<'_> {
         if level == 0 {
             return scan(occupancy.levels[0].index(&block, 0), gap2.sqrt(), best);
         }
+        // The children's order lives on the stack: 8 slots cover grids of up to 3 axes.
+        if occupancy.dims <= 3 {
+            self.descend_children::<8, T>(occupancy, level, block, best, scan)
+        } else {
+            self.descend_children::<MAX_CHILDREN, T>(occupancy, level, block, best, scan)
+        }
+    }
+
+    /// Visits the occupied children of `block` (at most `N`) nearest first.
+    fn descend_children<const N: usize, T>(
+        &self,
+        occupancy: &Occupancy,
+        level: usize,
+        block: [usize; MAX_DIMS],
+        best: &mut Option<(T, f64)>,
+        scan: &mut impl FnMut(usize, f64, &mut Option<(T, f64)>),
+    ) {
         let below = &occupancy.levels[level - 1];
-        let mut children = [[0usize; MAX_DIMS]; MAX_CHILDREN];
-        let n = children_of(&block, &below.counts, &mut children);
         // Per axis, the squared gap to the lower and to the upper half of the block.
         let shift = level - 1;
         let fine = self.cells.axis_counts();
+        let dims = occupancy.dims;
         let mut halves = [[0.0f64; 2]; MAX_DIMS];
-        for i in 0..self.cells.dims() {
+        for i in 0..dims {
             for (h, half) in halves[i].iter_mut().enumerate() {
                 let x = 2 * block[i] + h;
                 if x < below.counts[i] {
@@ -184,15 +231,16 @@ impl Search<'_> {
                 }
             }
         }
-        // (squared gap, child) of the occupied children, nearest first.
-        let mut order = [(0.0f64, 0usize); MAX_CHILDREN];
+        // (squared gap, child number) of the occupied children, nearest first.
+        let mut order = [(0.0f64, 0u8); N];
         let mut m = 0;
-        for (k, child) in children[..n].iter().enumerate() {
-            if below.items[below.index(child, 0)] == 0 {
+        for k in 0..1usize << dims {
+            let Some(c) = child(&block, k, &below.counts) else { continue };
+            if below.items[below.index(&c, 0)] == 0 {
                 continue;
             }
-            let g2 = (0..self.cells.dims()).map(|i| halves[i][child[i] - 2 * block[i]]).sum::<f64>();
-            order[m] = (g2, k);
+            let g2 = (0..dims).map(|i| halves[i][(k >> i) & 1]).sum::<f64>();
+            order[m] = (g2, k as u8);
             m += 1;
         }
         let order = &mut order[..m];
@@ -201,7 +249,8 @@ impl Search<'_> {
             if !self.promising(g2, best) {
                 return; // the rest are no nearer
             }
-            self.descend(occupancy, level - 1, children[k], g2, best, scan);
+            let c = child(&block, k as usize, &below.counts).expect("an occupied child exists");
+            self.descend(occupancy, level - 1, c, g2, best, scan);
         }
     }
 }
@@ -223,7 +272,7 @@ mod tests {
         occ.remove(&b);
         assert!(!occ.is_empty());
         let mut seen = Vec::new();
-        occ.drain(|c| seen.push(c));
+        occ.drain(2, |c| seen.push(c));
         seen.sort();
         assert_eq!(seen, vec![cells.cell_of(&[0.5, 0.5]), cells.cell_of(&[9.5, 2.5])]);
         assert!(occ.is_empty());

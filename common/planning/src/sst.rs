@@ -36,6 +36,9 @@ pub struct Sst<const NX: usize, const NU: usize, S: System<NX, NU>> {
     /// Per tree slot: whether the node is active.
     is_active: Vec<bool>,
     witnesses: Vec<Witness<NX>>,
+    /// Witnesses whose representative left the tree at a re-root: out of the grid, kept in
+    /// `witnesses` (numbers stay put) until they outnumber the live ones.
+    dead_witnesses: usize,
     /// Witness numbers with their states (inline: a query reads them all).
     witness_grid: Grid<(u32, State<NX>)>,
 }
@@ -58,6 +61,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
             active,
             is_active: Vec::new(),
             witnesses: Vec::new(),
+            dead_witnesses: 0,
             witness_grid,
         };
         sst.reset_indices();
@@ -77,6 +81,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
         self.active.clear();
         self.witness_grid.clear();
         self.witnesses.clear();
+        self.dead_witnesses = 0;
         self.is_active.clear();
         let root = self.tree().root();
         let state = *self.tree().state(root);
@@ -236,40 +241,53 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> PlannerCore<NX, NU, S>
     const KIND: PlannerKind = PlannerKind::Sst;
 
     fn after_reroot(&mut self, map: &[Option<NodeId>]) {
-        // Rebuild the active index once, from the surviving nodes' flags.
-        let old_active = std::mem::take(&mut self.is_active);
+        // The active index is renumbered in place: its surviving nodes stay active.
         self.is_active = vec![false; self.tree().slots()];
-        let root = self.tree().root();
-        let mut active = Vec::new();
-        for (old, new) in map.iter().enumerate() {
-            if let Some(new) = *new {
-                if old_active.get(old).copied().unwrap_or(false) || new == root {
-                    self.is_active[new as usize] = true;
-                    active.push(new);
+        let tree = &self.search.tree;
+        let is_active = &mut self.is_active;
+        self.active.remap(|old| {
+            let new = map[old as usize]?;
+            is_active[new as usize] = true;
+            Some((new, tree.cost(new)))
+        });
+        // The new root is always a selection candidate.
+        let root = tree.root();
+        if !self.is_active[root as usize] {
+            self.activate(root);
+        }
+        let sys = &self.search.problem.system;
+        // A witness whose representative left the tree goes too, so that the set stays
+        // bounded by the live tree over a session of re-roots (each live witness has its own
+        // representative, an active node). Dropping it changes no acceptance: a witness
+        // without a representative admits any node in its ball, as a new witness would.
+        // It leaves the grid now; the list is compacted once the dead outnumber the live,
+        // so a re-root costs what it drops, not the whole set.
+        let mut dropped = Vec::new();
+        for (w, witness) in self.witnesses.iter_mut().enumerate() {
+            if let Some(r) = witness.rep {
+                witness.rep = map[r as usize];
+                if witness.rep.is_none() {
+                    dropped.push(w);
                 }
             }
         }
-        let (sys, tree) = (&self.search.problem.system, &self.search.tree);
-        self.active.rebuild(active.into_iter().map(|id| {
-            let x = *tree.state(id);
-            (id, sys.index_point(&x), tree.cost(id), x)
-        }));
-        // A witness whose representative left the tree goes too, so that the set stays
-        // bounded by the live tree over a session of re-roots (each witness has its own
-        // representative, an active node). Dropping it changes no acceptance: a witness
-        // without a representative admits any node in its ball, as a new witness would.
-        self.witnesses.retain_mut(|w| {
-            w.rep = w.rep.and_then(|r| map[r as usize]);
-            w.rep.is_some()
-        });
-        self.witness_grid.clear();
-        for (w, witness) in self.witnesses.iter().enumerate() {
-            self.witness_grid.insert((w as u32, witness.state), &sys.index_point(&witness.state));
+        for &w in &dropped {
+            let state = self.witnesses[w].state;
+            self.witness_grid.remove_where(&sys.index_point(&state), |&(x, _)| x as usize == w);
+        }
+        self.dead_witnesses += dropped.len();
+        if self.dead_witnesses > self.witnesses.len() - self.dead_witnesses {
+            self.witnesses.retain(|w| w.rep.is_some());
+            self.dead_witnesses = 0;
+            self.witness_grid.clear();
+            for (w, witness) in self.witnesses.iter().enumerate() {
+                self.witness_grid.insert((w as u32, witness.state), &sys.index_point(&witness.state));
+            }
         }
     }
 
     fn witness_count(&self) -> Option<usize> {
-        Some(self.witnesses.len())
+        Some(self.witnesses.len() - self.dead_witnesses)
     }
 
     fn after_restart(&mut self) {

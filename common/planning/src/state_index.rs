@@ -52,6 +52,17 @@ impl<const NX: usize> Bucket<NX> {
         Bucket { keys: Vec::new(), costs: Vec::new(), ids: Vec::new(), states: Vec::new() }
     }
 
+    /// Sorts the arrays by cost; equal costs keep their order, as `insert` places a node
+    /// after its equals.
+    fn sort_by_cost(&mut self) {
+        let mut order: Vec<usize> = (0..self.costs.len()).collect();
+        order.sort_by(|&i, &j| self.costs[i].total_cmp(&self.costs[j]));
+        self.keys = order.iter().map(|&i| self.keys[i]).collect();
+        self.costs = order.iter().map(|&i| self.costs[i]).collect();
+        self.ids = order.iter().map(|&i| self.ids[i]).collect();
+        self.states = order.iter().map(|&i| self.states[i]).collect();
+    }
+
     /// Puts a node at position `at`, keeping the arrays parallel.
     fn insert_at(&mut self, at: usize, key: f64, cost: f64, id: u32, state: State<NX>) {
         self.keys.insert(at, key);
@@ -92,7 +103,7 @@ impl<const NX: usize> StateIndex<NX> {
     /// Empties every bucket, keeping the allocation, in time that follows the occupied cells.
     pub fn clear(&mut self) {
         let buckets = &mut self.buckets;
-        self.occupancy.drain(|c| {
+        self.occupancy.drain(self.len, |c| {
             let b = &mut buckets[c];
             b.keys.clear();
             b.costs.clear();
@@ -119,36 +130,31 @@ impl<const NX: usize> StateIndex<NX> {
         self.len += 1;
     }
 
-    /// Replaces the contents with `items`, in the order one-by-one inserts would give, in
-    /// one pass: pushed, then each bucket stably sorted by cost (a sorted insert shifts the
-    /// rest of its bucket, which for a re-rooted tree of 10⁵ nodes adds up to gigabytes).
-    pub fn rebuild(&mut self, items: impl IntoIterator<Item = (u32, IndexPoint, f64, State<NX>)>) {
-        self.clear();
-        let mut filled = Vec::new();
-        for (id, point, cost, state) in items {
-            let key = self.key_of(&point);
-            let c = self.cells.coords(&point);
-            let at = self.cells.index(&c);
-            let b = &mut self.buckets[at];
-            if b.keys.is_empty() {
-                filled.push(at);
+    /// Renumbers the nodes in place after a re-root: `f` gives each node's new id and cost,
+    /// or `None` for a node that left the index. A bucket is re-sorted only where the new
+    /// costs changed its order; time follows the nodes, with no allocation per bucket.
+    pub fn remap(&mut self, mut f: impl FnMut(u32) -> Option<(u32, f64)>) {
+        for c in self.occupancy.occupied(self.len) {
+            let b = &mut self.buckets[c];
+            let mut kept = 0;
+            for i in 0..b.ids.len() {
+                if let Some((id, cost)) = f(b.ids[i]) {
+                    (b.ids[kept], b.costs[kept], b.keys[kept], b.states[kept]) = (id, cost, b.keys[i], b.states[i]);
+                    kept += 1;
+                }
             }
-            b.insert_at(b.keys.len(), key, cost, id, state);
-            self.occupancy.add(&c);
-            self.len += 1;
-        }
-        for at in filled {
-            let b = &mut self.buckets[at];
-            if b.costs.is_sorted() {
-                continue;
+            let gone = b.ids.len() - kept;
+            b.keys.truncate(kept);
+            b.costs.truncate(kept);
+            b.ids.truncate(kept);
+            b.states.truncate(kept);
+            if !b.costs.is_sorted() {
+                b.sort_by_cost();
             }
-            let mut order: Vec<usize> = (0..b.costs.len()).collect();
-            // Equal costs keep their order, as `insert` places a node after its equals.
-            order.sort_by(|&i, &j| b.costs[i].total_cmp(&b.costs[j]));
-            b.keys = order.iter().map(|&i| b.keys[i]).collect();
-            b.costs = order.iter().map(|&i| b.costs[i]).collect();
-            b.ids = order.iter().map(|&i| b.ids[i]).collect();
-            b.states = order.iter().map(|&i| b.states[i]).collect();
+            if gone > 0 {
+                self.occupancy.remove_n(&self.occupancy.coords_of(c), gone as u32);
+                self.len -= gone;
+            }
         }
     }
 
@@ -263,19 +269,23 @@ mod tests {
             for (id, (s, c)) in items.iter().enumerate() {
                 index.insert(id as u32, &point(s), *c, *s);
             }
-            let removed = |id: usize| n >= 10 && id % 5 == 0;
+            let removed = |id: usize| n >= 10 && id.is_multiple_of(5);
+            // The same removals by an in-place remap that also renumbers (id + 1) and shifts
+            // every cost (as a re-root does): the same nodes in the same order.
+            let mut remapped = index.clone();
+            remapped.remap(|id| (!removed(id as usize)).then(|| (id + 1, items[id as usize].1 - 0.25)));
             for id in (0..n).filter(|&id| removed(id)) {
                 index.remove(id as u32, &point(&items[id].0), items[id].1);
             }
             let live = || (0..n).filter(|&id| !removed(id));
             assert_eq!(index.len, live().count());
-            // A bulk rebuild holds the same nodes in the same order.
-            let mut bulk = index.clone();
-            bulk.rebuild(live().map(|i| (i as u32, point(&items[i].0), items[i].1, items[i].0)));
-            assert_eq!(bulk.len, index.len);
-            for (a, b) in bulk.buckets.iter().zip(&index.buckets) {
-                assert_eq!((&a.ids, &a.keys, &a.costs), (&b.ids, &b.keys, &b.costs));
+            assert_eq!(remapped.len, index.len);
+            for (a, b) in remapped.buckets.iter().zip(&index.buckets) {
+                assert_eq!(a.ids, b.ids.iter().map(|id| id + 1).collect::<Vec<_>>());
+                assert_eq!(a.costs, b.costs.iter().map(|c| c - 0.25).collect::<Vec<_>>());
+                assert_eq!(a.keys, b.keys);
             }
+            assert_eq!(remapped.occupancy.occupied(1 << 30), index.occupancy.occupied(1 << 30));
             for _ in 0..300 {
                 let q = sample(&mut rng);
                 let dist = |s: &State<6>| {

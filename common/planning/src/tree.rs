@@ -201,30 +201,32 @@ impl<const NX: usize, const NU: usize> Tree<NX, NU> {
         assert!(self.contains(new_root));
         let mut map = vec![None; self.nodes.len()];
         let mut old = std::mem::take(&mut self.nodes);
-        let mut queue = std::collections::VecDeque::from([new_root]);
-        let mut nodes: Vec<Node<NX, NU>> = Vec::new();
-        while let Some(o) = queue.pop_front() {
-            let new_id = nodes.len() as NodeId;
-            map[o as usize] = Some(new_id);
-            let on = &mut old[o as usize];
-            let children = std::mem::take(&mut on.children);
-            let (parent, cost) = match on.parent.and_then(|p| map[p as usize]).filter(|_| o != new_root) {
-                Some(p) => (Some(p), nodes[p as usize].cost + edge_cost(&nodes[p as usize].state, &on.state)),
-                None => (None, 0.0),
-            };
-            nodes.push(Node {
-                state: on.state,
-                control: if parent.is_some() { on.control } else { Control::<NU>::zeros() },
-                parent,
-                children: Vec::with_capacity(children.len()),
-                cost,
-                generation: 0,
-                alive: true,
-            });
-            if let Some(p) = parent {
-                nodes[p as usize].children.push(new_id);
+        // The kept nodes in breadth-first order: their new ids.
+        let mut order = vec![new_root];
+        map[new_root as usize] = Some(0);
+        let mut head = 0;
+        while let Some(&o) = order.get(head) {
+            head += 1;
+            for &c in &old[o as usize].children {
+                map[c as usize] = Some(order.len() as NodeId);
+                order.push(c);
             }
-            queue.extend(children);
+        }
+        // Each kept node moves into place with its own child list, renumbered: no
+        // allocation per node (re-rooting a tree of 10⁴ nodes every cycle adds up).
+        let mut nodes: Vec<Node<NX, NU>> = Vec::with_capacity(order.len());
+        for &o in &order {
+            let on = &mut old[o as usize];
+            let mut children = std::mem::take(&mut on.children);
+            for c in &mut children {
+                *c = map[*c as usize].expect("a kept node's children are kept");
+            }
+            let parent = on.parent.and_then(|p| map[p as usize]).filter(|_| o != new_root);
+            let (cost, control) = match parent {
+                Some(p) => (nodes[p as usize].cost + edge_cost(&nodes[p as usize].state, &on.state), on.control),
+                None => (0.0, Control::<NU>::zeros()),
+            };
+            nodes.push(Node { state: on.state, control, parent, children, cost, generation: 0, alive: true });
         }
         self.alive = nodes.len();
         self.nodes = nodes;

@@ -20,7 +20,7 @@ use std::time::Instant;
 const GOAL_RATE: f64 = 0.8;
 /// Goal: SST keeps at most this many witnesses per live tree node.
 const GOAL_WITNESSES: f64 = 3.0;
-/// The RNG stream of the random-child picks (far from the planner's per-iteration streams).
+/// The RNG stream of the largest-child tie breaks (far from the planner's per-iteration streams).
 const CHILD_STREAM: u64 = 1 << 41;
 
 /// The long `--help` of `aura bench replan` (set on its subcommand in bench.rs).
@@ -32,7 +32,7 @@ pub const LONG_ABOUT: &str = "One in-process replanning session per scene and pl
     session a fresh planner runs the same total number of iterations (offline + reroots × \
     iterations) from scratch, as `aura plan --iterations` does: its iterations/s is the reference \
     rate.\n\n\
-    Writes OUT/SCENE-PLANNER.csv, one row per cycle: cycle, rerooted, via (best-path, random-child \
+    Writes OUT/SCENE-PLANNER.csv, one row per cycle: cycle, rerooted, via (best-path, largest-child \
     or none), find_us (choosing the next root), reroot_us (the reroot call alone, 0 when none), \
     search_us, iterations, search_it_per_s, tree_nodes and witnesses (SST's witness count, empty \
     for other planners) after the search, best_cost, rss_kb (VmRSS of the whole process, read \
@@ -40,7 +40,7 @@ pub const LONG_ABOUT: &str = "One in-process replanning session per scene and pl
     memory the allocator may keep).\n\n\
     OUT/table.md, one row per scene × planner (also printed):\n  \
     re-roots: cycles that re-rooted / cycles; on best path: how many of them re-rooted at the \
-    best solution's second node (the others drew a random child: no solution yet, or the root \
+    best solution's second node (the others took the root child holding most of the tree: no solution yet, or the root \
     reached the goal; a cycle whose root has no child does not re-root, and a tree that lost \
     every node but a root that cannot grow stays so);\n  \
     reference it/s: the fresh planner's rate over the whole total;\n  \
@@ -65,7 +65,7 @@ pub struct ReplanBenchArgs {
     /// Which planners to run: sst, ao-rrt, ao-est.
     #[arg(long, num_args = 1.., default_values_t = [PlannerKind::Sst])]
     pub planners: Vec<PlannerKind>,
-    /// Seed of every planner and of the random-child picks.
+    /// Seed of every planner and of the largest-child tie breaks.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Replanning cycles in the session (each re-roots where the tree has a next root).
@@ -114,7 +114,7 @@ pub fn run(mut args: ReplanBenchArgs) -> Result<ExitCode> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Via {
     BestPath,
-    RandomChild,
+    LargestChild,
     None,
 }
 
@@ -122,7 +122,7 @@ impl Via {
     fn name(self) -> &'static str {
         match self {
             Via::BestPath => "best-path",
-            Via::RandomChild => "random-child",
+            Via::LargestChild => "largest-child",
             Via::None => "none",
         }
     }
@@ -201,7 +201,7 @@ fn rss_kb() -> Option<u64> {
 }
 
 /// The node to re-root at: the best path's second node when the path has more than 2 nodes,
-/// else a random child of the root, else none.
+/// else the root child holding the most of the tree, else none.
 fn next_root<const NX: usize, const NU: usize, S: System<NX, NU>>(
     p: &dyn AnytimePlanner<NX, NU, S>,
     rng: &mut Rng,
@@ -209,9 +209,23 @@ fn next_root<const NX: usize, const NU: usize, S: System<NX, NU>>(
     if let Some(best) = p.best().filter(|b| b.nodes.len() > 2) {
         return Some((best.nodes[1], Via::BestPath));
     }
+    // Without a plan to follow (none yet, or the goal reached), keep moving into the
+    // root child that holds the most of the tree, ties broken at random: a session of
+    // hundreds of re-roots then keeps a live tree instead of walking into a leaf.
     let tree = p.tree();
-    let children: Vec<NodeId> = tree.children(tree.root()).map(|(c, _, _)| c).collect();
-    (!children.is_empty()).then(|| (children[rng.random_range(0..children.len())], Via::RandomChild))
+    let size = |c: NodeId| {
+        let mut stack = vec![c];
+        let mut n = 0usize;
+        while let Some(x) = stack.pop() {
+            n += 1;
+            stack.extend(tree.children(x).map(|(k, _, _)| k));
+        }
+        n
+    };
+    let children: Vec<(NodeId, usize)> = tree.children(tree.root()).map(|(c, _, _)| (c, size(c))).collect();
+    let most = children.iter().map(|&(_, n)| n).max()?;
+    let largest: Vec<NodeId> = children.iter().filter(|&&(_, n)| n == most).map(|&(c, _)| c).collect();
+    Some((largest[rng.random_range(0..largest.len())], Via::LargestChild))
 }
 
 fn ns_since(t: Instant) -> u64 {
