@@ -88,7 +88,11 @@ impl<T: Copy> Grid<T> {
     /// superset of the items within distance `r`), each once.
     #[inline]
     pub fn for_each_near(&self, p: &[f64], r: f64, mut f: impl FnMut(T)) {
-        self.cells.for_each_near(p, r, |c| self.items[c].iter().for_each(|&item| f(item)));
+        self.cells.for_each_near(p, r, |c| {
+            if self.occupancy.holds(c) {
+                self.items[c].iter().for_each(|&item| f(item))
+            }
+        });
     }
 
     /// The item minimising `dist`, searching occupied blocks of cells nearest first until

@@ -70,6 +70,13 @@ impl Occupancy {
         self.remove_n(coords, 1);
     }
 
+    /// Whether cell `cell` holds an item: a 4-byte read, where a container's own bucket
+    /// header may be a cache line (radius queries in sparse grids skip empty cells on it).
+    #[inline]
+    pub fn holds(&self, cell: usize) -> bool {
+        self.levels[0].items[cell] != 0
+    }
+
     /// Whether no cell holds an item.
     pub fn is_empty(&self) -> bool {
         self.levels.last().is_none_or(|top| top.items[0] == 0)

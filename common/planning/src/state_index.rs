@@ -200,7 +200,7 @@ impl<const NX: usize> StateIndex<NX> {
         };
         scan(home, 0.0);
         self.cells.for_each_near_with_gap(q, radius, |c, gap| {
-            if c != home {
+            if c != home && self.occupancy.holds(c) {
                 scan(c, gap)
             }
         });
