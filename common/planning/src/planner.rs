@@ -18,9 +18,16 @@ impl Budget {
     pub fn until(deadline: Instant) -> Self {
         Budget { iterations: None, deadline: Some(deadline) }
     }
+    /// A deadline `s` seconds from now; none when that is past what a clock can hold
+    /// (`--time 1e300` plans until stopped rather than panicking).
     pub fn seconds(s: f64) -> Self {
-        Self::until(Instant::now() + std::time::Duration::from_secs_f64(s.max(0.0)))
+        Budget { iterations: None, deadline: instant_after(Instant::now(), s) }
     }
+}
+
+/// `start + seconds` (negative counts as 0), or `None` when that cannot be represented.
+pub fn instant_after(start: Instant, seconds: f64) -> Option<Instant> {
+    std::time::Duration::try_from_secs_f64(seconds.max(0.0)).ok().and_then(|d| start.checked_add(d))
 }
 
 /// What a call to [`AnytimePlanner::run`] achieved.
@@ -176,5 +183,20 @@ pub fn build<const NX: usize, const NU: usize, S: System<NX, NU>>(
         PlannerKind::Sst => Box::new(crate::sst::Sst::new(problem, settings)),
         PlannerKind::AoRrt => Box::new(crate::ao_rrt::AoRrt::new(problem, settings)),
         PlannerKind::AoEst => Box::new(crate::ao_est::AoEst::new(problem, settings)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn absurd_budgets_have_no_deadline_instead_of_panicking() {
+        for s in [1e300, f64::INFINITY, f64::MAX] {
+            assert_eq!(Budget::seconds(s).deadline, None, "{s}");
+        }
+        let now = Instant::now();
+        assert_eq!(instant_after(now, -3.0), Some(now));
+        assert!(Budget::seconds(0.5).deadline.is_some());
     }
 }

@@ -1,6 +1,6 @@
 //! Running a planner for a whole budget while recording what a benchmark or a user
 //! wants to know: time to first solution, cost at fixed times, iteration rate.
-use crate::planner::{AnytimePlanner, Budget};
+use crate::planner::{instant_after, AnytimePlanner, Budget};
 use aura_model::System;
 use serde::Serialize;
 use std::time::{Duration, Instant};
@@ -43,7 +43,7 @@ pub fn run_recorded<const NX: usize, const NU: usize, S: System<NX, NU>>(
     let start = Instant::now();
     let first_iteration = planner.iterations();
     let first_improvement = planner.improvements().len();
-    let end = limit.seconds.map(|s| start + Duration::from_secs_f64(s));
+    let end = limit.seconds.and_then(|s| instant_after(start, s));
     let mut cost_at = Vec::new();
     let mut next_checkpoint = 0;
     let slice = Duration::from_millis(100);

@@ -42,11 +42,18 @@ pub struct PlanArgs {
     pub quiet: bool,
 }
 
+/// The largest batch: 64 is best on 2 cores; a billion would allocate tens of gigabytes.
+const MAX_BATCH: usize = 1 << 16;
+
 pub fn run(args: PlanArgs) -> Result<ExitCode> {
     if let Some(t) = args.time {
         anyhow::ensure!(t.is_finite() && t > 0.0, "--time must be a positive number of seconds, got {t}");
     }
-    anyhow::ensure!(args.batch >= 1, "--batch must be at least 1");
+    anyhow::ensure!(
+        (1..=MAX_BATCH).contains(&args.batch),
+        "--batch must be between 1 and {MAX_BATCH} (a batch holds that many proposals at once), got {}",
+        args.batch
+    );
     let scene = Scene::load(&args.scene)?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let solved = scene.visit(PlanJob { args: &args })?;

@@ -89,3 +89,13 @@ fn an_unsolved_budget_exits_two_with_null_cost() {
     assert_eq!(j["solved"], false);
     assert!(j["cost"].is_null() && j["first_solution_s"].is_null());
 }
+
+#[test]
+fn absurd_batch_is_refused() {
+    let scene = repo().join("config/scenes/car_two_routes.toml");
+    let dir = tmp("absurd");
+    let o = plan(&scene, &dir, &["--iterations", "10", "--parallel", "--batch", "1000000000"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--batch"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!dir.join("plan.json").exists());
+}

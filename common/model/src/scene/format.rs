@@ -1,10 +1,13 @@
-//! The scene schema shared by the neutral JSON and the project's TOML files.
+//! The scene schema shared by the neutral JSON and the project's TOML files. Unknown keys
+//! and trailing data are refused: a misspelt `obstacles` or `velocity_sigma` would
+//! otherwise give an empty world or a noise-free plant without a word.
 use super::SceneError;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// A scene as written in a file, before validation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RawScene {
     pub name: String,
     pub system: String,
@@ -24,6 +27,7 @@ pub struct RawScene {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RawDynamics {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wheelbase: Option<f64>,
@@ -38,12 +42,14 @@ pub struct RawDynamics {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RawBounds {
     pub min: Vec<f64>,
     pub max: Vec<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum RawObstacle {
     #[serde(rename = "box")]
     Box { min: Vec<f64>, max: Vec<f64> },
@@ -52,12 +58,14 @@ pub enum RawObstacle {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RawGoal {
     pub state: Vec<f64>,
     pub radius: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RawMetric {
     pub position_weight: f64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -67,6 +75,7 @@ pub struct RawMetric {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RawSst {
     pub selection_radius: f64,
     pub pruning_radius: f64,
@@ -74,6 +83,7 @@ pub struct RawSst {
 }
 
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RawNoise {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub position_sigma: Option<f64>,
@@ -94,10 +104,12 @@ fn field_of(path: &serde_path_to_error::Path) -> String {
 
 pub(crate) fn parse_json(text: &str, file: &Path) -> Result<RawScene, SceneError> {
     let de = &mut serde_json::Deserializer::from_str(text);
-    serde_path_to_error::deserialize(de).map_err(|e| {
+    let raw = serde_path_to_error::deserialize(&mut *de).map_err(|e| {
         let field = field_of(e.path());
         SceneError::new(file, field, e.into_inner().to_string())
-    })
+    })?;
+    de.end().map_err(|e| SceneError::new(file, "(syntax)", format!("data after the scene: {e}")))?;
+    Ok(raw)
 }
 
 pub(crate) fn parse_toml(text: &str, file: &Path) -> Result<RawScene, SceneError> {

@@ -100,3 +100,53 @@ fn unknown_extension_is_refused() {
     let e = Scene::load("scene.yaml").unwrap_err();
     assert_eq!(e.field, "(file)");
 }
+
+/// The typos of the reliability issue: each names the file and the misspelt key, in TOML
+/// and in JSON, instead of planning in an empty world or without noise.
+#[test]
+fn unknown_keys_and_trailing_data_are_refused() {
+    let di = std::fs::read_to_string(config("di_boxes.toml")).unwrap();
+    for (from, to, field) in [
+        ("velocity_sigma", "velocty_sigma", "noise.velocty_sigma"),
+        ("[[obstacles]]", "[[obstacle]]", "obstacle"),
+        ("[noise]", "[noize]", "noize"),
+        ("selection_radius", "selection_raduis", "sst.selection_raduis"),
+    ] {
+        let e = Scene::from_toml(&di.replacen(from, to, 1), Path::new("typo.toml")).unwrap_err();
+        assert_eq!((e.file.as_path(), e.field.as_str()), (Path::new("typo.toml"), field), "{e}");
+        assert!(e.reason.contains(to.trim_matches(['[', ']'])), "{e}");
+    }
+    let e = broken(|v| v["goal"]["radious"] = serde_json::json!(0.2));
+    assert_eq!(e.field, "goal.radious", "{e}");
+    assert!(e.reason.contains("radious"), "{e}");
+    let e = broken(|v| v["obstacles"][0]["box"]["mn"] = serde_json::json!([0.0, 0.0]));
+    assert!(e.reason.contains("mn"), "{e}");
+    let e = Scene::from_json(&format!("{} trailing", car_json()), Path::new("t.json")).unwrap_err();
+    assert_eq!(e.field, "(syntax)", "{e}");
+}
+
+/// Numbers no physical scene has, which crashed or stalled the planners before they were
+/// refused here: each is refused up front with the field that holds it.
+#[test]
+fn unreasonable_numbers_are_refused_up_front() {
+    use serde_json::json;
+    type Edit = Box<dyn Fn(&mut serde_json::Value)>;
+    let cases: [(&str, Edit); 8] = [
+        ("bounds.min[0]", Box::new(|v| v["bounds"]["min"] = json!([-1e9, -6.0]))),
+        ("bounds.max[1]", Box::new(|v| v["bounds"]["max"] = json!([6.0, 1e308]))),
+        ("sst.selection_radius", Box::new(|v| v["sst"]["selection_radius"] = json!(1e-300))),
+        ("sst.pruning_radius", Box::new(|v| v["sst"]["pruning_radius"] = json!(1e-300))),
+        ("collision_step", Box::new(|v| v["collision_step"] = json!(1e-9))),
+        ("metric.position_weight", Box::new(|v| v["metric"]["position_weight"] = json!(1e7))),
+        ("dynamics.speed", Box::new(|v| v["dynamics"]["speed"] = json!([-1e308, 1e308]))),
+        ("collision_step", Box::new(|v| v["collision_step"] = json!(1e-5))),
+    ];
+    for (field, edit) in cases {
+        let e = broken(edit);
+        assert_eq!(e.field, field, "{e}");
+    }
+    let di = std::fs::read_to_string(config("di_boxes.toml")).unwrap();
+    let e = Scene::from_toml(&di.replace("velocity = [-0.5, 0.5]", "velocity = [-1e308, 1e308]"), Path::new("d.toml"))
+        .unwrap_err();
+    assert_eq!(e.field, "dynamics.velocity", "{e}");
+}

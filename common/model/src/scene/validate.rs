@@ -7,6 +7,13 @@ use crate::double_integrator::DoubleIntegrator;
 use crate::system::System;
 use std::path::Path;
 
+/// The largest size of any number of a scene (metres, seconds, weights).
+const MAGNITUDE: f64 = 1e6;
+
+/// Most validity checks along one edge (control_duration / collision_step): each
+/// iteration runs them all, and a budget is honoured only between iterations.
+const MAX_COLLISION_STEPS: f64 = 10_000.0;
+
 struct Checker<'a> {
     file: &'a Path,
 }
@@ -40,10 +47,20 @@ impl Checker<'_> {
         }
     }
 
+    /// A finite number of at most [`MAGNITUDE`] in size: larger ones are no physical scene
+    /// and overflow what samplers, indices and step counts are built from.
+    fn sane(&self, field: &str, v: f64) -> Result<f64, SceneError> {
+        if self.finite(field, v)?.abs() <= MAGNITUDE {
+            Ok(v)
+        } else {
+            Err(self.err(field, format!("{v} is beyond ±{MAGNITUDE:e}: no physical scene needs it")))
+        }
+    }
+
     fn range(&self, field: &str, r: Option<[f64; 2]>) -> Result<[f64; 2], SceneError> {
         let r = r.ok_or_else(|| self.err(field, "missing"))?;
-        self.finite(field, r[0])?;
-        self.finite(field, r[1])?;
+        self.sane(field, r[0])?;
+        self.sane(field, r[1])?;
         if r[0] > r[1] {
             return Err(self.err(field, format!("lower bound {} is above upper bound {}", r[0], r[1])));
         }
@@ -56,13 +73,23 @@ impl Checker<'_> {
         }
         let mut out = [0.0; 3];
         for (i, x) in v.iter().enumerate() {
-            out[i] = self.finite(&format!("{field}[{i}]"), *x)?;
+            out[i] = self.sane(&format!("{field}[{i}]"), *x)?;
         }
         Ok(out)
     }
 
     fn weight(&self, field: &str, w: Option<f64>) -> Result<f64, SceneError> {
-        self.positive(field, w.ok_or_else(|| self.err(field, "missing"))?)
+        self.scale(field, w.ok_or_else(|| self.err(field, "missing"))?)
+    }
+
+    /// A positive factor within [1/MAGNITUDE, MAGNITUDE] (metric weights, lengths, durations).
+    fn scale(&self, field: &str, v: f64) -> Result<f64, SceneError> {
+        let v = self.positive(field, v)?;
+        if (1.0 / MAGNITUDE..=MAGNITUDE).contains(&v) {
+            Ok(v)
+        } else {
+            Err(self.err(field, format!("{v} is outside [{:e}, {MAGNITUDE:e}]", 1.0 / MAGNITUDE)))
+        }
     }
 
     fn sigma(&self, field: &str, s: Option<f64>) -> Result<f64, SceneError> {
@@ -76,13 +103,11 @@ pub(crate) fn validate(raw: RawScene, file: &Path) -> Result<Scene, SceneError> 
     let (system, noise_sigma) = match raw.system.as_str() {
         "kinematic_car" => {
             let car = KinematicCar {
-                wheelbase: c.positive(
-                    "dynamics.wheelbase",
-                    d.wheelbase.ok_or_else(|| c.err("dynamics.wheelbase", "missing"))?,
-                )?,
+                wheelbase: c
+                    .scale("dynamics.wheelbase", d.wheelbase.ok_or_else(|| c.err("dynamics.wheelbase", "missing"))?)?,
                 speed: c.range("dynamics.speed", d.speed)?,
                 steering: c.range("dynamics.steering", d.steering)?,
-                position_weight: c.positive("metric.position_weight", raw.metric.position_weight)?,
+                position_weight: c.scale("metric.position_weight", raw.metric.position_weight)?,
                 angle_weight: c.weight("metric.angle_weight", raw.metric.angle_weight)?,
             };
             if car.steering[0].abs() >= std::f64::consts::FRAC_PI_2
@@ -98,7 +123,7 @@ pub(crate) fn validate(raw: RawScene, file: &Path) -> Result<Scene, SceneError> 
             let di = DoubleIntegrator {
                 velocity: c.range("dynamics.velocity", d.velocity)?,
                 acceleration: c.range("dynamics.acceleration", d.acceleration)?,
-                position_weight: c.positive("metric.position_weight", raw.metric.position_weight)?,
+                position_weight: c.scale("metric.position_weight", raw.metric.position_weight)?,
                 velocity_weight: c.weight("metric.velocity_weight", raw.metric.velocity_weight)?,
             };
             let v = c.sigma("noise.velocity_sigma", raw.noise.velocity_sigma)?;
@@ -120,7 +145,7 @@ pub(crate) fn validate(raw: RawScene, file: &Path) -> Result<Scene, SceneError> 
     if let Some(i) = (0..dims).find(|&i| min[i] >= max[i]) {
         return Err(c.err("bounds", format!("min[{i}] = {} must be below max[{i}] = {}", min[i], max[i])));
     }
-    let robot_radius = c.non_negative("robot_radius", raw.robot_radius)?;
+    let robot_radius = c.non_negative("robot_radius", c.sane("robot_radius", raw.robot_radius)?)?;
     let mut obstacles = Vec::with_capacity(raw.obstacles.len());
     for (k, o) in raw.obstacles.iter().enumerate() {
         obstacles.push(match o {
@@ -134,7 +159,7 @@ pub(crate) fn validate(raw: RawScene, file: &Path) -> Result<Scene, SceneError> 
             }
             RawObstacle::Circle { center, radius } => Obstacle::Ball {
                 center: c.vector(&format!("obstacles[{k}].circle.center"), center, dims)?,
-                radius: c.non_negative(&format!("obstacles[{k}].circle.radius"), *radius)?,
+                radius: c.non_negative(&format!("obstacles[{k}].circle.radius"), c.sane("obstacles", *radius)?)?,
             },
         });
     }
@@ -145,20 +170,30 @@ pub(crate) fn validate(raw: RawScene, file: &Path) -> Result<Scene, SceneError> 
             return Err(c.err(field, format!("a {} state has {state_dim} components, got {}", raw.system, v.len())));
         }
         for (i, x) in v.iter().enumerate() {
-            c.finite(&format!("{field}[{i}]"), *x)?;
+            c.sane(&format!("{field}[{i}]"), *x)?;
         }
     }
-    let goal_radius = c.positive("goal.radius", raw.goal.radius)?;
-    let control_duration = c.positive("control_duration", raw.control_duration)?;
-    let collision_step = c.positive("collision_step", raw.collision_step)?;
+    let goal_radius = c.scale("goal.radius", raw.goal.radius)?;
+    let control_duration = c.scale("control_duration", raw.control_duration)?;
+    let collision_step = c.scale("collision_step", raw.collision_step)?;
     if collision_step > control_duration {
         return Err(
             c.err("collision_step", format!("{collision_step} is longer than control_duration {control_duration}"))
         );
     }
+    if control_duration / collision_step > MAX_COLLISION_STEPS {
+        return Err(c.err(
+            "collision_step",
+            format!(
+                "{collision_step} makes {:.0} checks per edge (control_duration {control_duration}); at most \
+                 {MAX_COLLISION_STEPS} keep one iteration short enough for a time budget",
+                control_duration / collision_step
+            ),
+        ));
+    }
     let sst = SstParams {
-        selection_radius: c.positive("sst.selection_radius", raw.sst.selection_radius)?,
-        pruning_radius: c.positive("sst.pruning_radius", raw.sst.pruning_radius)?,
+        selection_radius: c.scale("sst.selection_radius", raw.sst.selection_radius)?,
+        pruning_radius: c.scale("sst.pruning_radius", raw.sst.pruning_radius)?,
         goal_bias: c.non_negative("sst.goal_bias", raw.sst.goal_bias)?,
     };
     if sst.goal_bias > 1.0 {
