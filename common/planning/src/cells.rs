@@ -176,8 +176,22 @@ impl Cells {
         let width = (b + 1 - a) as f64 * side;
         if self.periodic[i] {
             let period = side * self.counts[i] as f64;
-            let off = (v - lo - 0.5 * width).rem_euclid(period);
-            return (off.min(period - off) - 0.5 * width).max(0.0);
+            if width >= period {
+                return 0.0;
+            }
+            // Index points arrive wrapped into [min, min + period) (states are normalised),
+            // so the short way round is one of two differences; rem_euclid (an fmod call
+            // per block) only for a point outside.
+            let base = self.min[i];
+            let v = if v >= base && v < base + period { v } else { base + (v - base).rem_euclid(period) };
+            let hi = lo + width;
+            return if v < lo {
+                (lo - v).min(v + period - hi)
+            } else if v > hi {
+                (v - hi).min(lo + period - v)
+            } else {
+                0.0
+            };
         }
         let below = if a == 0 { 0.0 } else { lo - v };
         let above = if b + 1 == self.counts[i] { 0.0 } else { v - lo - width };
