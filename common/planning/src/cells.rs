@@ -5,7 +5,8 @@
 /// Most coordinates a grid indexes (the index points of `System`).
 pub const MAX_DIMS: usize = aura_model::system::INDEX_DIMS;
 
-/// Most cells a grid allocates when it may choose how many axes to index.
+/// Most cells a grid allocates: larger boxes get coarser cells (see [`Cells::new`]), and a
+/// grid that may choose how many axes to index drops trailing ones first.
 pub const MAX_CELLS: usize = 1 << 21;
 
 /// A box cut into equal cells along its first `dims` axes.
