@@ -108,6 +108,13 @@ impl Canvas {
         (self.area.x0 + (x - self.world.x0) * sx, self.area.y1 - (y - self.world.y0) * sy)
     }
 
+    /// The world point under a pixel position (the inverse of [`Canvas::px`]), so that
+    /// pixel-sized marks (caps, arrowheads, legend swatches) can use the world-coordinate calls.
+    pub fn world_at(&self, p: (f64, f64)) -> (f64, f64) {
+        let (sx, sy) = self.scale();
+        (self.world.x0 + (p.0 - self.area.x0) / sx, self.world.y0 + (self.area.y1 - p.1) / sy)
+    }
+
     pub fn line(&mut self, a: (f64, f64), b: (f64, f64), style: &Style) {
         let (p, q) = (self.px(a.0, a.1), self.px(b.0, b.1));
         let _ = writeln!(
@@ -294,6 +301,8 @@ mod tests {
         assert_eq!(c.px(-1.0, 0.0), (10.0, 90.0));
         assert_eq!(c.px(1.0, 10.0), (190.0, 10.0));
         assert_eq!(c.px(0.0, 5.0), (100.0, 50.0));
+        assert_eq!(c.world_at((100.0, 50.0)), (0.0, 5.0));
+        assert_eq!(c.world_at(c.px(0.5, 7.5)), (0.5, 7.5));
     }
 
     #[test]

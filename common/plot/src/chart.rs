@@ -2,6 +2,7 @@
 use crate::canvas::{Canvas, Rect};
 use crate::style::{Anchor, Style, TextStyle, PALETTE};
 use crate::ticks::{format_tick, log_ticks, nice_ticks};
+use crate::whisker::Whisker;
 
 /// How an axis maps values.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -30,11 +31,14 @@ pub struct Series {
     pub color: Option<String>,
     pub markers: bool,
     pub dash: Option<String>,
+    /// A confidence interval (low, high) of y per point, drawn as a whisker; a missing or
+    /// `None` entry draws none.
+    pub intervals: Vec<Option<(f64, f64)>>,
 }
 
 impl Series {
     pub fn new(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
-        Series { name: name.into(), points, color: None, markers: true, dash: None }
+        Series { name: name.into(), points, color: None, markers: true, dash: None, intervals: Vec::new() }
     }
 
     pub fn with_color(mut self, color: &str) -> Self {
@@ -49,6 +53,13 @@ impl Series {
 
     pub fn without_markers(mut self) -> Self {
         self.markers = false;
+        self
+    }
+
+    /// Whiskers at the points: entry `i` is the (low, high) of point `i`'s y, `None` for
+    /// none. Unbounded bounds run to the plot's edge.
+    pub fn with_intervals(mut self, intervals: Vec<Option<(f64, f64)>>) -> Self {
+        self.intervals = intervals;
         self
     }
 }
@@ -105,6 +116,14 @@ impl LineChart {
             self.series.iter().map(|s| s.points.iter().map(|&(x, y)| (xs.map(x), ys.map(y))).collect()).collect();
         let refs: Vec<f64> = self.references.iter().map(|r| ys.map(r.0)).collect();
         let mut all: Vec<(f64, f64)> = mapped.iter().flatten().copied().collect();
+        // The whiskers' finite ends count towards the range (`around` skips the others).
+        for s in &self.series {
+            for (&(x, _), iv) in s.points.iter().zip(&s.intervals) {
+                if let Some((lo, hi)) = *iv {
+                    all.extend([(xs.map(x), ys.map(lo)), (xs.map(x), ys.map(hi))]);
+                }
+            }
+        }
         if let Some(&(x, _)) = all.first() {
             all.extend(refs.iter().map(|&y| (x, y)));
         }
@@ -151,6 +170,13 @@ impl LineChart {
             let color = s.color.clone().unwrap_or_else(|| PALETTE[i % PALETTE.len()].to_string());
             let mut style = Style::stroke(&color, 2.0);
             style.dash = s.dash.clone();
+            for (&(x, _), iv) in s.points.iter().zip(&s.intervals) {
+                let x = xs.map(x);
+                match iv.and_then(|iv| Whisker::clip(iv, |v| ys.map(v), world.y0, world.y1)) {
+                    Some(w) if x.is_finite() => w.draw(&mut c, x, &color),
+                    _ => {}
+                }
+            }
             c.polyline(pts, &style);
             if s.markers {
                 for &(x, y) in pts.iter().filter(|(x, y)| x.is_finite() && y.is_finite()) {
@@ -162,20 +188,13 @@ impl LineChart {
             let x = area.x1 + 14.0;
             let mut entry = Style::stroke(&color, 2.5);
             entry.dash = s.dash.clone();
-            let (wx0, wy) = invert(&c, x, y);
-            let (wx1, _) = invert(&c, x + 24.0, y);
+            let (wx0, wy) = c.world_at((x, y));
+            let (wx1, _) = c.world_at((x + 24.0, y));
             c.line((wx0, wy), (wx1, wy), &entry);
             c.text_px((x + 30.0, y + 4.0), &s.name, &TextStyle::sized(12.0));
         }
         c.finish()
     }
-}
-
-/// The world point under a pixel (for drawing the legend with world-coordinate calls).
-fn invert(c: &Canvas, px: f64, py: f64) -> (f64, f64) {
-    let (world, area) = c.view();
-    let (sx, sy) = c.scale();
-    (world.x0 + (px - area.x0) / sx, world.y0 + (area.y1 - py) / sy)
 }
 
 /// Tick positions in mapped units with labels in data units.
@@ -195,6 +214,7 @@ fn ticks(scale: Scale, lo: f64, hi: f64) -> Vec<(f64, String)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_svg::assert_clean;
 
     #[test]
     fn chart_has_title_legend_lines_and_reference() {
@@ -226,5 +246,67 @@ mod tests {
         assert!(svg.contains(">1000</text>") && svg.contains(">10000</text>"));
         assert!(svg.contains(">10</text>"));
         assert!(!svg.contains("NaN"));
+    }
+
+    /// Whiskers are drawn in the series colour at `WIDTH`: count those lines.
+    fn whisker_lines(svg: &str, color: &str) -> usize {
+        svg.matches(&format!(r#"stroke="{color}" stroke-width="{}""#, crate::whisker::WIDTH)).count()
+    }
+
+    #[test]
+    fn intervals_draw_capped_whiskers_and_widen_the_range() {
+        let chart = LineChart::new("t", "x", "y").with_series(
+            Series::new("a", vec![(1.0, 1.0), (2.0, 2.0), (3.0, 3.0)]).with_intervals(vec![
+                Some((0.5, 1.5)),
+                None,
+                Some((2.0, 9.0)),
+            ]),
+        );
+        let svg = chart.to_svg(640.0, 400.0);
+        assert_clean(&svg);
+        // Two whiskers, each a line and two caps; no arrowheads.
+        assert_eq!(whisker_lines(&svg, PALETTE[0]), 6);
+        assert_eq!(svg.matches("<polygon").count(), 0);
+        // The y axis reaches the top whisker (9 is labelled), not just the points.
+        assert!(svg.contains(">8</text>"));
+        // Without intervals the same chart draws no whiskers.
+        let mut plain = chart.clone();
+        plain.series[0].intervals.clear();
+        assert_eq!(whisker_lines(&plain.to_svg(640.0, 400.0), PALETTE[0]), 0);
+    }
+
+    #[test]
+    fn unbounded_intervals_run_to_the_edge_or_are_skipped() {
+        let svg = LineChart::new("t", "x", "y")
+            .with_series(Series::new("a", vec![(1.0, 1.0), (2.0, 2.0), (3.0, 3.0), (4.0, 4.0)]).with_intervals(vec![
+                Some((0.5, f64::INFINITY)),
+                Some((f64::NEG_INFINITY, f64::INFINITY)),
+                Some((f64::NAN, 4.0)),
+                Some((f64::INFINITY, f64::INFINITY)),
+                Some((0.0, 1.0)), // no fifth point: ignored
+            ]))
+            .to_svg(640.0, 400.0);
+        assert_clean(&svg);
+        // The first: a line, a cap below, an arrowhead on top; the second: a line and two
+        // arrowheads; the third and fourth: nothing.
+        assert_eq!(whisker_lines(&svg, PALETTE[0]), 3);
+        assert_eq!(svg.matches("<polygon").count(), 3);
+        // On a log axis a non-positive low bound is open at the bottom.
+        let svg = LineChart::new("t", "x", "y")
+            .log_log()
+            .with_series(Series::new("a", vec![(1.0, 1.0), (10.0, 10.0)]).with_intervals(vec![Some((0.0, 2.0))]))
+            .to_svg(640.0, 400.0);
+        assert_clean(&svg);
+        assert_eq!(whisker_lines(&svg, PALETTE[0]), 2);
+        assert_eq!(svg.matches("<polygon").count(), 1);
+    }
+
+    #[test]
+    fn a_single_point_with_a_zero_width_interval_is_fine() {
+        let svg = LineChart::new("t", "x", "y")
+            .with_series(Series::new("a", vec![(1.0, 1.0)]).with_intervals(vec![Some((1.0, 1.0))]))
+            .to_svg(640.0, 400.0);
+        assert_clean(&svg);
+        assert_eq!(whisker_lines(&svg, PALETTE[0]), 3);
     }
 }
