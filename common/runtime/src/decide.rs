@@ -1,6 +1,7 @@
 //! The synchroniser's decision, free of any bus: re-cost the stored solutions from the
 //! observed state, pick π* and its next state, choose the recovery control, or ask for a
 //! restart plan when the observed state has left every plan.
+use crate::approach::approach_goal;
 use crate::plans::Plan;
 use aura_model::{Control, State, System};
 use aura_optimise::{choose_control, edge_valid, Candidates, Child, ChoiceSource, TerminalLoss};
@@ -20,6 +21,9 @@ pub enum Source {
 pub enum Decision<const NX: usize, const NU: usize> {
     /// Follow `plans[plan]`: execute `control` towards `next`.
     Follow { plan: usize, control: Control<NU>, next: State<NX>, source: Source },
+    /// Every plan is finished but the robot is outside the goal: execute `control`, which
+    /// takes it from the observed state to `landing` in the goal region.
+    Approach { control: Control<NU>, landing: State<NX> },
     /// Plan afresh from the observed state.
     Restart { reason: String },
 }
@@ -62,12 +66,28 @@ pub fn decide<const NX: usize, const NU: usize, S, L>(
 ) -> Decision<NX, NU>
 where
     S: System<NX, NU>,
-    L: TerminalLoss<NX>,
+    L: TerminalLoss<NX> + Clone,
 {
     let system = &problem.system;
-    let usable: Vec<usize> = (0..plans.len()).filter(|&i| plans[i].states.len() >= 2).collect();
+    // A plan rooted in the goal region is finished: its edges only wander inside the
+    // region (near-zero controls on a path-length cost). When the robot has nevertheless
+    // landed outside, following it would hold the robot just outside the boundary.
+    let finished = |p: &Plan<NX, NU>| problem.in_goal(&p.states[0]) && !problem.in_goal(observed);
+    let usable: Vec<usize> = (0..plans.len()).filter(|&i| plans[i].states.len() >= 2 && !finished(&plans[i])).collect();
     if usable.is_empty() {
-        return Decision::Restart { reason: "no stored plan has a next state".into() };
+        let last = plans.iter().find(|p| !p.states.is_empty() && finished(p));
+        return match last {
+            Some(p) => {
+                let u = p.controls.first().copied().unwrap_or_else(Control::<NU>::zeros);
+                match approach_goal(problem, loss, &u, observed) {
+                    Some((control, landing)) => Decision::Approach { control, landing },
+                    None => Decision::Restart {
+                        reason: "the plan ended in the goal region, the robot is outside it, and no control reaches it".into(),
+                    },
+                }
+            }
+            None => Decision::Restart { reason: "no stored plan has a next state".into() },
+        };
     }
     let off = distance_to_plans(system, plans, observed);
     if off > restart_threshold {
@@ -202,5 +222,29 @@ mod tests {
             }
             other => panic!("expected to follow, got {other:?}"),
         }
+    }
+
+    #[test]
+    fn a_plan_rooted_in_the_goal_is_finished_and_the_robot_outside_approaches_the_goal() {
+        let p = problem();
+        // A plan that starts just inside the goal region and stays there.
+        let mut plan = straight(&p, 0.0, 2);
+        for s in &mut plan.states {
+            s[0] = p.goal[0] - 0.15;
+        }
+        // 0.2 + 0.1 (velocity) from the goal, moving towards it: braking lands inside.
+        let mut outside = plan.states[0];
+        outside[0] = p.goal[0] - 0.2;
+        outside[3] = 0.1;
+        match decide(&p, &SquaredEuclidean, std::slice::from_ref(&plan), &[], None, &outside, 0.5) {
+            Decision::Approach { control, landing } => {
+                assert!(p.in_goal(&landing), "{landing:?}");
+                assert_eq!(p.system.propagate(&outside, &control, 1.0), landing);
+            }
+            other => panic!("expected the final approach, got {other:?}"),
+        }
+        // From inside, or for a plan that still leads into the goal, it is followed.
+        let lead_in = straight(&p, 0.2, 3);
+        assert!(matches!(decide(&p, &SquaredEuclidean, &[lead_in], &[], None, &p.start, 0.5), Decision::Follow { .. }));
     }
 }

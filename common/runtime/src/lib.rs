@@ -12,6 +12,7 @@
 //! - [`inprocess`]: the same modules composed in one process (lockstep, no bus), with the
 //!   multi-process system's trajectory for the same seeds.
 
+pub mod approach;
 pub mod bridge;
 pub mod convert;
 pub mod decide;

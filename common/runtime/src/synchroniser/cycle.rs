@@ -494,6 +494,12 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
                 chosen.controls[0] = control;
                 self.follow(&c, chosen, plan as u32, source, 0)
             }
+            Decision::Approach { control, landing } => {
+                tracing::info!(cycle = c.k, "final approach: every plan ends in the goal, the robot is just outside");
+                let dist = self.problem.system.distance(&x, &landing);
+                let approach = Plan { states: vec![x, landing], controls: vec![control], cost: dist, next_children: vec![] };
+                self.follow(&c, approach, 0, Source::Optimised, 0)
+            }
             Decision::Restart { reason } => {
                 tracing::warn!(cycle = c.k, "restart plan: {reason}");
                 self.totals.restart_plans += 1;
