@@ -47,6 +47,21 @@ pub fn build_services() {
     });
 }
 
+/// The `aura` command-line tool, built beside the services.
+pub fn aura_tool() -> PathBuf {
+    static BUILD: Once = Once::new();
+    BUILD.call_once(|| {
+        build_services();
+        let mut cmd = Command::new(env!("CARGO"));
+        cmd.args(["build", "-p", "aura"]).current_dir(repo());
+        if bin_dir().file_name().is_some_and(|n| n == "release") {
+            cmd.arg("--release");
+        }
+        assert!(cmd.status().expect("cargo build runs").success(), "building aura failed");
+    });
+    bin_dir().join("aura")
+}
+
 /// A private scratch directory, removed on drop.
 #[derive(Debug)]
 pub struct Scratch(pub PathBuf);
@@ -70,13 +85,17 @@ impl Drop for Scratch {
     }
 }
 
-/// A scenario copied from config/scenarios with `edits` applied: each (key line prefix,
-/// replacement line); the scene path is made absolute.
+/// A scenario copied with `edits` applied: each (key line prefix, replacement line); the
+/// scene path is made absolute. The test-sized lockstep copies in tests/scenarios come
+/// first, then the shipped ones in config/scenarios (paper settings, realtime).
 pub fn scenario(base: &str, edits: &[(&str, &str)], into: &Path) -> PathBuf {
-    let src = repo().join("config/scenarios").join(base);
+    let test_sized = repo().join("tests/scenarios").join(base);
+    let src = if test_sized.exists() { test_sized } else { repo().join("config/scenarios").join(base) };
     let mut text = std::fs::read_to_string(&src).expect("scenario");
     let scene_dir = repo().join("config/scenes");
-    text = text.replace("scene = \"../scenes/", &format!("scene = \"{}/", scene_dir.display()));
+    for prefix in ["scene = \"../scenes/", "scene = \"../../config/scenes/"] {
+        text = text.replace(prefix, &format!("scene = \"{}/", scene_dir.display()));
+    }
     for (key, line) in edits {
         let mut done = false;
         text = text

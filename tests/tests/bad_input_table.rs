@@ -133,7 +133,7 @@ enum Input {
     Fifo(&'static str),
     /// A symbolic link of this name to this target.
     Link(&'static str, &'static str),
-    /// config/scenarios/NAME.toml with edits, naming `scene` (None: its own scene).
+    /// tests/scenarios/NAME.toml with edits, naming `scene` (None: its own scene).
     Scenario(&'static str, Vec<E>, Option<Box<Input>>),
 }
 
@@ -224,15 +224,15 @@ fn scene_file_name(i: &Input) -> Option<String> {
     })
 }
 
-/// A shipped scenario with its scene path made absolute, and its budgets made tiny (every
-/// row that gets to run must end in seconds).
+/// A test-sized scenario (tests/scenarios/, lockstep, tiny budgets: every row that gets to
+/// run must end in seconds) with its scene path made absolute.
 fn scenario_path(name: &str) -> PathBuf {
-    repo().join(format!("config/scenarios/{name}.toml"))
+    repo().join(format!("tests/scenarios/{name}.toml"))
 }
 
 fn scenario_text(name: &str) -> String {
     let text = std::fs::read_to_string(scenario_path(name)).unwrap();
-    text.replace("scene = \"../scenes/", &format!("scene = \"{}/", repo().join("config/scenes").display()))
+    text.replace("scene = \"../../config/scenes/", &format!("scene = \"{}/", repo().join("config/scenes").display()))
 }
 
 // ---------------------------------------------------------------------------------------

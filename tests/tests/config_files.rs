@@ -5,11 +5,14 @@ use aura_tests::repo;
 #[test]
 fn shipped_scenarios_load() {
     for (name, clock) in [
-        ("car_two_routes", ClockMode::Lockstep),
-        ("di_boxes", ClockMode::Lockstep),
-        ("car_realtime_bench", ClockMode::Realtime),
+        ("config/scenarios/car_two_routes", ClockMode::Realtime),
+        ("config/scenarios/di_boxes", ClockMode::Realtime),
+        ("config/scenarios/car_realtime_bench", ClockMode::Realtime),
+        ("config/scenarios/car_soak", ClockMode::Realtime),
+        ("tests/scenarios/car_two_routes", ClockMode::Lockstep),
+        ("tests/scenarios/di_boxes", ClockMode::Lockstep),
     ] {
-        let s = Scenario::load(repo().join(format!("config/scenarios/{name}.toml"))).unwrap();
+        let s = Scenario::load(repo().join(format!("{name}.toml"))).unwrap();
         assert_eq!(s.file.clock, clock, "{name}");
         assert_eq!(s.scene.control_duration, s.file.dt);
         // The resolved form that services read parses back to the same scenario.

@@ -8,22 +8,11 @@ use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
 use std::path::Path;
 use std::process::Command;
-use std::sync::Once;
 use std::time::{Duration, Instant};
 
 /// The `aura` tool (for `aura trace --rebuild`), built beside the services.
 fn aura() -> std::path::PathBuf {
-    static BUILD: Once = Once::new();
-    BUILD.call_once(|| {
-        build_services();
-        let mut cmd = Command::new(env!("CARGO"));
-        cmd.args(["build", "-p", "aura"]).current_dir(repo());
-        if bin_dir().file_name().is_some_and(|n| n == "release") {
-            cmd.arg("--release");
-        }
-        assert!(cmd.status().expect("cargo build runs").success(), "building aura failed");
-    });
-    bin_dir().join("aura")
+    aura_tool()
 }
 
 fn data_rows(dir: &Path) -> usize {

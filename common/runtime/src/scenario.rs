@@ -752,10 +752,15 @@ mod tests {
         Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../config/scenarios/{name}.toml"))
     }
 
+    /// The test-sized lockstep copy (tests/scenarios/).
+    fn test_sized(name: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../tests/scenarios/{name}.toml"))
+    }
+
     /// The car scenario with `key = value` lines replaced (or added to the top), parsed as
     /// if it were the shipped file (so its scene path resolves).
     fn edited(edits: &[(&str, &str)]) -> Result<Scenario, ScenarioError> {
-        let path = shipped("car_two_routes");
+        let path = test_sized("car_two_routes");
         let mut text = std::fs::read_to_string(&path).unwrap();
         for (key, line) in edits {
             match text.lines().position(|l| l.starts_with(&format!("{key} ="))) {
@@ -774,8 +779,10 @@ mod tests {
 
     #[test]
     fn shipped_scenarios_fit_the_memory_budget() {
-        for name in ["car_two_routes", "di_boxes", "car_realtime_bench"] {
-            let s = Scenario::load(shipped(name)).unwrap();
+        let files = ["car_two_routes", "di_boxes", "car_realtime_bench", "car_soak"].map(shipped);
+        for path in files.into_iter().chain(["car_two_routes", "di_boxes"].map(test_sized)) {
+            let s = Scenario::load(&path).unwrap();
+            let name = path.display();
             for p in ["replanner", "optimiser", "synchroniser", "supervisor"] {
                 let total: f64 = s.file.memory_estimate().iter().filter(|i| i.process == p).map(|i| i.bytes).sum();
                 assert!(total < MEMORY_BUDGET as f64 * 0.75, "{name} {p}: {total}");
@@ -813,7 +820,7 @@ mod tests {
         let m = s.mppi_settings().unwrap();
         assert_eq!((m.horizon, m.samples, m.iterations), (7, 512, 3));
         // The resolved file (what the services read) keeps the table.
-        let again = Scenario::from_toml(&s.to_toml(), &shipped("car_two_routes")).unwrap();
+        let again = Scenario::from_toml(&s.to_toml(), &test_sized("car_two_routes")).unwrap();
         assert_eq!(again.mppi_settings().unwrap(), m);
         for (edit, field) in [
             ("[mppi]\nsamples = 1", "mppi.samples"),

@@ -569,8 +569,8 @@ mod tests {
 
     #[test]
     fn a_malformed_message_from_a_sick_sender_is_refused_and_counted_not_used() {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/scenarios/car_two_routes.toml");
-        let scenario = Scenario::load(&path).expect("shipped scenario");
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenarios/car_two_routes.toml");
+        let scenario = Scenario::load(&path).expect("test scenario");
         let dir = std::env::temp_dir().join(format!("aura-supervisor-check-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
