@@ -14,9 +14,82 @@ pub fn std_dev(v: &[f64]) -> f64 {
     (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
 }
 
+/// The median of the finite values; +∞ values (failed trials) rank last and count. None
+/// for no values, +∞ when at least half are +∞.
+pub fn median(v: &[f64]) -> Option<f64> {
+    let s = sorted(v);
+    let n = s.len();
+    match n {
+        0 => None,
+        _ if n % 2 == 1 => Some(s[n / 2]),
+        _ => Some(0.5 * (s[n / 2 - 1] + s[n / 2])),
+    }
+}
+
+/// A distribution-free 95% confidence interval of the median from order statistics: the
+/// widest-coverage pair (x₍ⱼ₎, x₍ₙ₊₁₋ⱼ₎) with P(Bin(n, ½) < j) ≤ 2.5%. For n ≤ 5 no pair
+/// reaches 95%, and the interval is [min, max] (coverage 1 − 2¹⁻ⁿ). +∞ bounds stay +∞.
+pub fn median_ci95(v: &[f64]) -> Option<(f64, f64)> {
+    let s = sorted(v);
+    let n = s.len();
+    if n == 0 {
+        return None;
+    }
+    // j = 1 is [min, max]; grow j while the tail below it stays within 2.5%.
+    let mut j = 1;
+    while j < n / 2 && binomial_half_cdf(n, j + 1) <= 0.025 {
+        j += 1;
+    }
+    Some((s[j - 1], s[n - j]))
+}
+
+/// P(Bin(n, ½) ≤ k − 1): the chance that fewer than k of n values lie below the median.
+fn binomial_half_cdf(n: usize, k: usize) -> f64 {
+    let mut term = 0.5f64.powi(n as i32); // C(n, 0) / 2ⁿ
+    let mut sum = 0.0;
+    for i in 0..k {
+        sum += term;
+        term *= (n - i) as f64 / (i + 1) as f64;
+    }
+    sum
+}
+
+/// The values without NaN, ascending (+∞ last).
+fn sorted(v: &[f64]) -> Vec<f64> {
+    let mut s: Vec<f64> = v.iter().copied().filter(|x| !x.is_nan()).collect();
+    s.sort_by(f64::total_cmp);
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn median_ranks_failures_last() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), Some(2.0));
+        assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), Some(2.5));
+        assert_eq!(median(&[1.0, f64::INFINITY, f64::INFINITY]), Some(f64::INFINITY));
+        assert_eq!(median(&[1.0, 2.0, f64::INFINITY]), Some(2.0));
+        assert_eq!(median(&[f64::NAN]), None);
+    }
+
+    #[test]
+    fn the_median_interval_follows_the_binomial_tables() {
+        // n = 5: [min, max]; n = 10: (x₂, x₉) covers 97.9%; n = 20: (x₆, x₁₅) covers 95.9%.
+        let v = |n: usize| (1..=n).map(|i| i as f64).collect::<Vec<_>>();
+        assert_eq!(median_ci95(&v(5)), Some((1.0, 5.0)));
+        assert_eq!(median_ci95(&v(10)), Some((2.0, 9.0)));
+        assert_eq!(median_ci95(&v(20)), Some((6.0, 15.0)));
+        assert_eq!(median_ci95(&[7.0]), Some((7.0, 7.0)));
+        assert_eq!(median_ci95(&[]), None);
+        // n = 9 uses (x₂, x₈): one failure stays outside, two reach the upper bound.
+        let mut failing = v(9);
+        failing[8] = f64::INFINITY;
+        assert_eq!(median_ci95(&failing), Some((2.0, 8.0)));
+        failing[7] = f64::INFINITY;
+        assert_eq!(median_ci95(&failing).map(|c| c.1), Some(f64::INFINITY));
+    }
 
     #[test]
     fn mean_and_sample_std() {

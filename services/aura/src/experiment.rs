@@ -1,4 +1,7 @@
-//! `aura experiment tracking`: the paper's tracking-error table (open loop vs AURA).
+//! `aura experiment cost | wall-time | hyperparameters | tracking | summarise`: the paper's
+//! experiments. The first three run trials as launches of the multi-process runtime
+//! (aura_experiments::harness); tracking drives the optimiser directly.
+use crate::experiment_harness::{self, HarnessArgs};
 use anyhow::{bail, Context, Result};
 use aura_experiments::tracking::{self, TrackingConfig};
 use aura_model::{Scene, SystemSpec};
@@ -11,6 +14,20 @@ use std::time::Instant;
 
 #[derive(Debug, Subcommand)]
 pub enum ExperimentCommand {
+    /// Noise-free: AURA's executed cost against the vanilla planner's first solution over a
+    /// sweep of T_init, for SST, AO-RRT and AO-EST on the car and the double integrator.
+    Cost(HarnessArgs),
+    /// Gaussian noise: task wall time (offline + execution + blocking replans) of aura,
+    /// restart, mppi and open-loop on the car and the double integrator.
+    WallTime(HarnessArgs),
+    /// Car, AO-RRT, car_two_routes: task wall time over a T_init × Δt grid (a heat map).
+    Hyperparameters(HarnessArgs),
+    /// Recompute summary.json, summary.md and the pictures of an experiment directory from
+    /// its trials.csv.
+    Summarise {
+        /// The experiment's --out directory.
+        dir: PathBuf,
+    },
     /// Mean step-wise tracking error under Gaussian noise: open loop vs AURA's recovery
     /// controls; writes steps.csv, trials.csv, summary.json, summary.md, error_per_step.svg.
     Tracking(TrackingArgs),
@@ -72,7 +89,12 @@ pub struct TrackingArgs {
 }
 
 pub fn run(cmd: ExperimentCommand) -> Result<ExitCode> {
+    use aura_experiments::harness::Experiment;
     match cmd {
+        ExperimentCommand::Cost(a) => experiment_harness::run(Experiment::Cost, a),
+        ExperimentCommand::WallTime(a) => experiment_harness::run(Experiment::WallTime, a),
+        ExperimentCommand::Hyperparameters(a) => experiment_harness::run(Experiment::Hyperparameters, a),
+        ExperimentCommand::Summarise { dir } => experiment_harness::summarise(&dir),
         ExperimentCommand::Tracking(a) => run_tracking(a),
     }
 }

@@ -9,6 +9,7 @@ mod bench_planners;
 mod bench_replan;
 mod bench_tree_sizes;
 mod experiment;
+mod experiment_harness;
 mod launch;
 mod plan;
 mod plan_svg;
@@ -26,7 +27,7 @@ struct Cli {
 enum Command {
     /// Plan on a scene with SST, AO-RRT or AO-EST; write plan.json and plan.svg.
     Plan(plan::PlanArgs),
-    /// Run an experiment of the paper (the tracking-error table).
+    /// Run an experiment of the paper: cost, wall time, hyperparameters, tracking error.
     Experiment {
         #[command(subcommand)]
         command: experiment::ExperimentCommand,

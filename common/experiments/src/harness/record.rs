@@ -1,0 +1,332 @@
+//! trials.csv: one row per finished trial, appended and flushed as each trial ends, so an
+//! interrupted experiment keeps every trial it finished and resumes after the last one.
+//! The summary is always recomputed from this file, never from memory.
+use super::cells::Cell;
+use super::{HarnessConfig, HarnessError};
+use std::io::Write;
+use std::path::Path;
+
+/// One trial's outcome, as the run directory's summary.json gave it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrialRow {
+    pub experiment: String,
+    pub cell: String,
+    pub system: String,
+    pub scenario: String,
+    pub planner: String,
+    pub strategy: String,
+    pub t_init_s: f64,
+    pub dt_s: f64,
+    pub noise_scale: f64,
+    pub time_scale: f64,
+    pub trial: usize,
+    pub seed: u64,
+    pub exit_code: i32,
+    pub outcome: String,
+    pub reached_goal: bool,
+    pub cycles: u64,
+    /// Executed cost: the sum of distances between consecutive observed states.
+    pub cost: f64,
+    /// The first plan's cost: the vanilla planner's solution after T_init (NaN: none).
+    pub first_plan_cost: f64,
+    pub mean_tracking_error: f64,
+    /// Wall seconds as measured by the synchroniser.
+    pub offline_s: f64,
+    pub execution_s: f64,
+    pub blocking_replan_s: f64,
+    /// Task wall time in plant seconds: (offline + execution + blocking replans) / time_scale.
+    pub task_time_s: f64,
+    pub fallbacks: u64,
+    pub restart_plans: u64,
+    pub commit: String,
+    pub machine: String,
+    /// The trial's run directory, relative to the experiment's.
+    pub run_dir: String,
+}
+
+pub const HEADER: &str = "experiment,cell,system,scenario,planner,strategy,t_init_s,dt_s,noise_scale,time_scale,trial,seed,exit_code,outcome,reached_goal,cycles,cost,first_plan_cost,mean_tracking_error,offline_s,execution_s,blocking_replan_s,task_time_s,fallbacks,restart_plans,commit,machine,run_dir";
+
+impl TrialRow {
+    pub fn from_summary(
+        c: &HarnessConfig,
+        cell: &Cell,
+        trial: usize,
+        seed: u64,
+        exit_code: i32,
+        s: &serde_json::Value,
+        run_dir: &Path,
+    ) -> TrialRow {
+        let num = |k: &str| s.get(k).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
+        let count = |k: &str| s.get(k).and_then(|v| v.as_u64()).unwrap_or(0);
+        let (offline_s, execution_s, blocking_replan_s) = (num("offline_s"), num("execution_s"), num("blocking_replan_s"));
+        TrialRow {
+            experiment: c.experiment.name().into(),
+            cell: cell.id(),
+            system: cell.system.clone(),
+            scenario: cell.scenario.clone(),
+            planner: cell.planner.clone(),
+            strategy: cell.strategy.clone(),
+            t_init_s: cell.t_init_s,
+            dt_s: cell.dt_s,
+            noise_scale: cell.noise_scale,
+            time_scale: c.time_scale,
+            trial,
+            seed,
+            exit_code,
+            outcome: s.get("outcome").and_then(|v| v.as_str()).unwrap_or("unknown").into(),
+            reached_goal: s.get("reached_goal").and_then(|v| v.as_bool()).unwrap_or(false),
+            cycles: count("cycles"),
+            cost: num("cost"),
+            first_plan_cost: num("first_plan_cost"),
+            mean_tracking_error: num("mean_tracking_error"),
+            offline_s,
+            execution_s,
+            blocking_replan_s,
+            task_time_s: (offline_s + execution_s + blocking_replan_s) / c.time_scale,
+            fallbacks: count("fallbacks"),
+            restart_plans: count("restart_plans"),
+            commit: c.commit.clone(),
+            machine: c.machine.clone(),
+            run_dir: run_dir.display().to_string(),
+        }
+    }
+
+    fn fields(&self) -> Vec<String> {
+        vec![
+            self.experiment.clone(),
+            self.cell.clone(),
+            self.system.clone(),
+            self.scenario.clone(),
+            self.planner.clone(),
+            self.strategy.clone(),
+            num(self.t_init_s),
+            num(self.dt_s),
+            num(self.noise_scale),
+            num(self.time_scale),
+            self.trial.to_string(),
+            self.seed.to_string(),
+            self.exit_code.to_string(),
+            self.outcome.clone(),
+            self.reached_goal.to_string(),
+            self.cycles.to_string(),
+            num(self.cost),
+            num(self.first_plan_cost),
+            num(self.mean_tracking_error),
+            num(self.offline_s),
+            num(self.execution_s),
+            num(self.blocking_replan_s),
+            num(self.task_time_s),
+            self.fallbacks.to_string(),
+            self.restart_plans.to_string(),
+            self.commit.clone(),
+            self.machine.clone(),
+            self.run_dir.clone(),
+        ]
+    }
+
+    /// The CSV line (no newline).
+    pub fn to_csv(&self) -> String {
+        self.fields().iter().map(|f| quote(f)).collect::<Vec<_>>().join(",")
+    }
+
+    /// Parses one CSV line in [`HEADER`]'s order.
+    pub fn from_csv(line: &str) -> Result<TrialRow, String> {
+        let f = split(line)?;
+        if f.len() != HEADER.split(',').count() {
+            return Err(format!("{} fields, expected {}", f.len(), HEADER.split(',').count()));
+        }
+        let fl = |i: usize| -> Result<f64, String> {
+            match f[i].as_str() {
+                "" | "NaN" => Ok(f64::NAN),
+                s => s.parse().map_err(|_| format!("field {i}: `{s}` is not a number")),
+            }
+        };
+        let int = |i: usize| -> Result<u64, String> { f[i].parse().map_err(|_| format!("field {i}: `{}` is not a count", f[i])) };
+        Ok(TrialRow {
+            experiment: f[0].clone(),
+            cell: f[1].clone(),
+            system: f[2].clone(),
+            scenario: f[3].clone(),
+            planner: f[4].clone(),
+            strategy: f[5].clone(),
+            t_init_s: fl(6)?,
+            dt_s: fl(7)?,
+            noise_scale: fl(8)?,
+            time_scale: fl(9)?,
+            trial: int(10)? as usize,
+            seed: int(11)?,
+            exit_code: f[12].parse().map_err(|_| format!("field 12: `{}` is not an exit code", f[12]))?,
+            outcome: f[13].clone(),
+            reached_goal: f[14].parse().map_err(|_| format!("field 14: `{}` is not true/false", f[14]))?,
+            cycles: int(15)?,
+            cost: fl(16)?,
+            first_plan_cost: fl(17)?,
+            mean_tracking_error: fl(18)?,
+            offline_s: fl(19)?,
+            execution_s: fl(20)?,
+            blocking_replan_s: fl(21)?,
+            task_time_s: fl(22)?,
+            fallbacks: int(23)?,
+            restart_plans: int(24)?,
+            commit: f[25].clone(),
+            machine: f[26].clone(),
+            run_dir: f[27].clone(),
+        })
+    }
+}
+
+/// Numbers with every digit: the summary recomputed from the file equals the one computed
+/// while running.
+fn num(v: f64) -> String {
+    if v.is_nan() {
+        String::new()
+    } else {
+        format!("{v}")
+    }
+}
+
+fn quote(f: &str) -> String {
+    if f.contains([',', '"', '\n']) {
+        format!("\"{}\"", f.replace('"', "\"\""))
+    } else {
+        f.to_string()
+    }
+}
+
+fn split(line: &str) -> Result<Vec<String>, String> {
+    let mut out = vec![String::new()];
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(ch) = chars.next() {
+        match (ch, quoted) {
+            ('"', true) if chars.peek() == Some(&'"') => {
+                chars.next();
+                out.last_mut().expect("never empty").push('"');
+            }
+            ('"', _) => quoted = !quoted,
+            (',', false) => out.push(String::new()),
+            (c, _) => out.last_mut().expect("never empty").push(c),
+        }
+    }
+    if quoted {
+        return Err("an unterminated quote".into());
+    }
+    Ok(out)
+}
+
+/// The rows of DIR/trials.csv (none if it does not exist). A last line cut short by an
+/// interruption is dropped (its trial runs again); any other bad line is an error.
+pub fn read(path: &Path) -> Result<Vec<TrialRow>, HarnessError> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(HarnessError::Io { path: path.to_path_buf(), source: e }),
+    };
+    // Every row is written with its newline and synced: a last line without one was cut
+    // short by a kill (it may still parse, with a truncated run_dir), and is dropped.
+    let mut lines: Vec<&str> = text.split('\n').collect();
+    lines.pop();
+    match lines.first() {
+        None => return Ok(Vec::new()),
+        Some(h) if *h == HEADER => {}
+        Some(_) => {
+            return Err(HarnessError::Config(format!(
+                "{}: its header is not the harness's (another tool's file, or an older version)",
+                path.display()
+            )))
+        }
+    }
+    let mut rows = Vec::new();
+    for (i, line) in lines.iter().enumerate().skip(1) {
+        match TrialRow::from_csv(line) {
+            Ok(r) => rows.push(r),
+            Err(why) => return Err(HarnessError::Config(format!("{} line {}: {why}", path.display(), i + 1))),
+        }
+    }
+    Ok(rows)
+}
+
+/// Rewrites the file with exactly `rows` (drops a cut-short last line before appending).
+pub fn rewrite(path: &Path, rows: &[TrialRow]) -> Result<(), HarnessError> {
+    let mut text = format!("{HEADER}\n");
+    for r in rows {
+        text.push_str(&r.to_csv());
+        text.push('\n');
+    }
+    std::fs::write(path, text).map_err(|e| HarnessError::Io { path: path.to_path_buf(), source: e })
+}
+
+/// Appends one row in a single write and flushes it to disk.
+pub fn append(path: &Path, row: &TrialRow) -> Result<(), HarnessError> {
+    let io = |e| HarnessError::Io { path: path.to_path_buf(), source: e };
+    let mut f = std::fs::OpenOptions::new().append(true).create(true).open(path).map_err(io)?;
+    f.write_all(format!("{}\n", row.to_csv()).as_bytes()).map_err(io)?;
+    f.sync_data().map_err(io)
+}
+
+#[cfg(test)]
+pub(crate) fn sample_row(cell: &str, strategy: &str, trial: usize, cost: f64, time: f64, goal: bool) -> TrialRow {
+    TrialRow {
+        experiment: "wall-time".into(),
+        cell: cell.into(),
+        system: "kinematic_car".into(),
+        scenario: "car_two_routes".into(),
+        planner: "sst".into(),
+        strategy: strategy.into(),
+        t_init_s: 5.0,
+        dt_s: 1.0,
+        noise_scale: 1.0,
+        time_scale: 0.1,
+        trial,
+        seed: trial as u64,
+        exit_code: if goal { 0 } else { 3 },
+        outcome: if goal { "goal reached" } else { "goal not reached" }.into(),
+        reached_goal: goal,
+        cycles: 30,
+        cost,
+        first_plan_cost: cost + 1.0,
+        mean_tracking_error: 0.03,
+        offline_s: 0.5,
+        execution_s: time * 0.1 - 0.5,
+        blocking_replan_s: 0.0,
+        task_time_s: time,
+        fallbacks: 1,
+        restart_plans: 0,
+        commit: "abc".into(),
+        machine: "test, \"2 cores\"".into(),
+        run_dir: "runs/x/trial-0/run".into(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_survive_the_file_with_every_digit() {
+        let mut r = sample_row("c", "aura", 3, 17.123456789012345, 31.4, true);
+        r.first_plan_cost = f64::NAN;
+        let back = TrialRow::from_csv(&r.to_csv()).unwrap();
+        assert_eq!(back.cost, r.cost);
+        assert!(back.first_plan_cost.is_nan());
+        assert_eq!(back.machine, r.machine);
+        assert_eq!(format!("{back:?}"), format!("{r:?}"));
+    }
+
+    #[test]
+    fn a_cut_short_last_line_is_dropped_and_a_bad_middle_line_refused() {
+        let dir = std::env::temp_dir().join(format!("aura-harness-record-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("trials.csv");
+        let rows = [sample_row("c", "aura", 0, 1.0, 2.0, true), sample_row("c", "aura", 1, 1.0, 2.0, true)];
+        rewrite(&path, &rows).unwrap();
+        let full = std::fs::read_to_string(&path).unwrap();
+        std::fs::write(&path, &full[..full.len() - 10]).unwrap();
+        assert_eq!(read(&path).unwrap().len(), 1);
+        let broken = full.replacen("true,30", "maybe,30", 1);
+        std::fs::write(&path, broken).unwrap();
+        let e = read(&path).unwrap_err().to_string();
+        assert!(e.contains("line 2") && e.contains("maybe"), "{e}");
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+}
