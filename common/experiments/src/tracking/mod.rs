@@ -19,6 +19,7 @@ mod output;
 mod reference;
 mod trial;
 
+use crate::harness::SummaryRow;
 use crate::stats::{mean, std_dev};
 use aura_model::{Scene, System, SystemSpec};
 use aura_optimise::{
@@ -145,6 +146,9 @@ pub struct TrackingSummary {
     pub settings: TrackingSettings,
     pub per_step: PerStep,
     pub paper: Option<PaperRow>,
+    /// The same result in the harness's row schema (one row per method), so every
+    /// experiment's summary.json can be read alike.
+    pub rows: Vec<SummaryRow>,
 }
 
 /// Runs the experiment, writes its files into `config.out_dir` and returns the summary.
@@ -272,7 +276,34 @@ fn summarise<const NX: usize, const NU: usize>(
             oracle_mean_error: (0..steps).map(|k| step_mean(|t| &t.oracle_error, k)).collect(),
         },
         paper: paper_row(system),
+        rows: ["aura", "open-loop"]
+            .into_iter()
+            .zip([mean(&aura), mean(&open)])
+            .map(|(strategy, error)| harness_row(system, &scene.name, strategy, error, &settings))
+            .collect(),
         settings,
+    }
+}
+
+/// One method's result as a harness row: no planner (the reference is random controls),
+/// no cost or wall time, every trial a success.
+fn harness_row(system: &str, scene: &str, strategy: &str, error: f64, s: &TrackingSettings) -> SummaryRow {
+    SummaryRow {
+        system: system.into(),
+        scenario: scene.into(),
+        planner: "none".into(),
+        strategy: strategy.into(),
+        t_init_s: 0.0,
+        dt_s: s.control_duration,
+        trials: s.trials,
+        successes: s.trials,
+        median_cost: None,
+        ci95_cost: None,
+        median_wall_time_s: None,
+        ci95_wall_time_s: None,
+        mean_tracking_error: Some(error),
+        median_cycles: Some(s.steps as f64),
+        mean_fallbacks: None,
     }
 }
 

@@ -24,6 +24,12 @@ fn same_seed_gives_byte_identical_files_whatever_the_thread_count() {
         let sa = one.install(|| run(&small(scene(file), a.clone()), &|| ())).unwrap();
         let sb = two.install(|| run(&small(scene(file), b.clone()), &|| ())).unwrap();
         assert_eq!(sa, sb);
+        // The harness's row schema, one row per method, with the same means.
+        let methods: Vec<&str> = sa.rows.iter().map(|r| r.strategy.as_str()).collect();
+        assert_eq!(methods, ["aura", "open-loop"]);
+        assert_eq!(sa.rows[0].mean_tracking_error, Some(sa.aura_mean_error));
+        assert_eq!(sa.rows[1].mean_tracking_error, Some(sa.open_loop_mean_error));
+        assert_eq!(sa.rows[0].system, sa.system);
         for f in ["steps.csv", "trials.csv", "summary.json", "summary.md", "error_per_step.svg"] {
             let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
             assert!(x == y, "{file}: {f} differs between runs");
