@@ -14,6 +14,7 @@ mod launch;
 mod plan;
 mod plan_svg;
 mod trace;
+mod train;
 
 /// AURA: asymptotically optimal, uncertainty-robust replanning for kinodynamic robots.
 #[derive(Debug, Parser)]
@@ -43,6 +44,11 @@ enum Command {
     Launch(launch::LaunchArgs),
     /// Percentiles of each module's work and each bus hop of a run directory.
     Trace(trace::TraceArgs),
+    /// Train a learned model: the planar-pushing MLP from a CSV of pushes.
+    Train {
+        #[command(subcommand)]
+        command: train::TrainCommand,
+    },
 }
 
 fn main() -> ExitCode {
@@ -53,6 +59,7 @@ fn main() -> ExitCode {
         Command::Bench { command } => bench::run(command),
         Command::Launch(args) => launch::run(args),
         Command::Trace(args) => trace::run(args),
+        Command::Train { command } => train::run(command),
     };
     match result {
         Ok(code) => code,
