@@ -19,6 +19,9 @@ pub enum BenchCommand {
     /// witnesses per tree node, memory.
     #[command(long_about = crate::bench_replan::LONG_ABOUT)]
     Replan(crate::bench_replan::ReplanBenchArgs),
+    /// The learned pushing model's batched forward and backward passes (b samples × Adam
+    /// steps) against one 1 s control interval.
+    PushingModel(crate::bench_pushing::PushingBenchArgs),
 }
 
 pub fn run(cmd: BenchCommand) -> Result<ExitCode> {
@@ -27,5 +30,6 @@ pub fn run(cmd: BenchCommand) -> Result<ExitCode> {
         BenchCommand::Planners(a) => crate::bench_planners::run(a),
         BenchCommand::TreeSizes(a) => crate::bench_tree_sizes::run(a),
         BenchCommand::Replan(a) => crate::bench_replan::run(a),
+        BenchCommand::PushingModel(a) => crate::bench_pushing::run(a),
     }
 }

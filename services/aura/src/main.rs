@@ -6,6 +6,7 @@ use std::process::ExitCode;
 mod bench;
 mod bench_optimiser;
 mod bench_planners;
+mod bench_pushing;
 mod bench_replan;
 mod bench_tree_sizes;
 mod experiment;

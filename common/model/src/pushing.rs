@@ -1,0 +1,326 @@
+//! Planar pushing with a learned model: the object's pose (x, y, θ) on a table, a push
+//! u = (face, side, distance), and Γ(x, u) = x ⊕ f(u), where the MLP f predicts the
+//! object-frame SE(2) change of one whole push (it depends on the control only).
+//!
+//! The network knows whole pushes only. A fraction s of a push is the same motion at
+//! constant body velocity: exp(s · log f(u)) on SE(2). It is what collision checks
+//! interpolate, and k fractions of 1/k compose to exactly the whole push.
+//!
+//! The face is discrete ({0, ¼, ½, ¾} of a turn of its outward normal): it is sampled
+//! from those four values, snapped to the nearest by `clamp_control`, and its column of
+//! ∂Γ/∂u is zero, so that gradient descent moves the side and the distance only.
+use crate::angle;
+use crate::system::{Control, IndexPoint, Jacobian, State, System, INDEX_DIMS};
+use aura_learned::Mlp;
+use nalgebra::{DMatrix, Matrix2, Vector2};
+use rand::Rng;
+use std::sync::Arc;
+
+/// The push faces.
+pub const FACES: [f64; 4] = [0.0, 0.25, 0.5, 0.75];
+
+#[derive(Debug, Clone)]
+pub struct Pushing {
+    pub model: Arc<Mlp>,
+    /// Seconds of one whole push (the interval the network was trained on).
+    pub push_duration: f64,
+    pub side: [f64; 2],
+    pub distance: [f64; 2],
+    pub position_weight: f64,
+    pub angle_weight: f64,
+}
+
+impl Pushing {
+    /// The paper's bounds (side ±0.4 of the face, distance 0–0.13 m) and metric (‖Δxy‖ +
+    /// 0.5·|Δθ|), for a model of `push_duration` seconds per push.
+    pub fn new(model: Arc<Mlp>, push_duration: f64) -> Self {
+        Pushing { model, push_duration, side: [-0.4, 0.4], distance: [0.0, 0.13], position_weight: 1.0, angle_weight: 0.5 }
+    }
+
+    /// f(u) for a batch of pushes: the object-frame changes (dx, dy, dθ).
+    pub fn push_changes(&self, us: &[Control<3>]) -> Vec<[f64; 3]> {
+        let y = self.model.forward(&inputs(us));
+        (0..us.len()).map(|k| [y[(0, k)], y[(1, k)], y[(2, k)]]).collect()
+    }
+
+    /// f(u) and ∂f/∂u for a batch, in one forward and one backward pass over 3 columns per
+    /// push (one per output component): what a batched optimiser calls.
+    pub fn push_jacobians(&self, us: &[Control<3>]) -> Vec<([f64; 3], Jacobian<3, 3>)> {
+        let n = us.len();
+        let tripled: Vec<Control<3>> = us.iter().flat_map(|u| [*u; 3]).collect();
+        let (y, tape) = self.model.forward_tape(&inputs(&tripled));
+        let dy = DMatrix::from_fn(3, 3 * n, |r, c| if r == c % 3 { 1.0 } else { 0.0 });
+        let dx = self.model.backward(&tape, &dy, None);
+        (0..n)
+            .map(|k| {
+                let f = [y[(0, 3 * k)], y[(1, 3 * k)], y[(2, 3 * k)]];
+                // Row i of ∂f/∂u is the input gradient of output i; the face's column is
+                // zero (it is discrete).
+                let j = Jacobian::<3, 3>::from_fn(|i, c| if c == 0 { 0.0 } else { dx[(c, 3 * k + i)] });
+                (f, j)
+            })
+            .collect()
+    }
+
+    /// f(u) and the vector–Jacobian products `upstreamₖ · ∂f/∂u` for a batch, in one
+    /// forward and one backward pass of n columns: what a descent on a scalar loss of the
+    /// pushes' changes needs (a third of the work of [`Pushing::push_jacobians`]). The
+    /// face's component of each product is zero.
+    pub fn push_vjp(&self, us: &[Control<3>], upstream: &[[f64; 3]]) -> (Vec<[f64; 3]>, Vec<Control<3>>) {
+        assert_eq!(us.len(), upstream.len(), "one upstream gradient per push");
+        let (y, tape) = self.model.forward_tape(&inputs(us));
+        let dy = DMatrix::from_fn(3, us.len(), |r, k| upstream[k][r]);
+        let dx = self.model.backward(&tape, &dy, None);
+        let f = (0..us.len()).map(|k| [y[(0, k)], y[(1, k)], y[(2, k)]]).collect();
+        let g = (0..us.len()).map(|k| Control::<3>::new(0.0, dx[(1, k)], dx[(2, k)])).collect();
+        (f, g)
+    }
+
+    fn fraction(&self, dt: f64) -> f64 {
+        dt / self.push_duration
+    }
+}
+
+fn inputs(us: &[Control<3>]) -> DMatrix<f64> {
+    DMatrix::from_fn(3, us.len(), |r, k| us[k][r])
+}
+
+/// sin θ / θ and (1 − cos θ) / θ, by series near 0.
+fn ab(theta: f64) -> (f64, f64) {
+    if theta.abs() < 1e-5 {
+        let t2 = theta * theta;
+        (1.0 - t2 / 6.0, theta / 2.0 - theta * t2 / 24.0)
+    } else {
+        (theta.sin() / theta, (1.0 - theta.cos()) / theta)
+    }
+}
+
+/// V(θ): the translation of exp(t·(v, ω)) is V(ωt)·v·t.
+fn v_matrix(theta: f64) -> Matrix2<f64> {
+    let (a, b) = ab(theta);
+    Matrix2::new(a, -b, b, a)
+}
+
+/// The fraction `s` of the SE(2) change `f` (object frame), along its one-parameter
+/// subgroup: exp(s · log f).
+fn partial(f: &[f64; 3], s: f64) -> [f64; 3] {
+    if s == 1.0 {
+        return *f;
+    }
+    let p = Vector2::new(f[0], f[1]);
+    let twist = v_matrix(f[2]).try_inverse().unwrap_or_else(Matrix2::identity) * p;
+    let q = v_matrix(s * f[2]) * twist * s;
+    [q[0], q[1], s * f[2]]
+}
+
+/// x ⊕ g: `g` (object frame) applied at the pose `x`.
+fn compose(x: &State<3>, g: &[f64; 3]) -> State<3> {
+    let (s, c) = x[2].sin_cos();
+    State::<3>::new(x[0] + c * g[0] - s * g[1], x[1] + s * g[0] + c * g[1], angle::wrap(x[2] + g[2]))
+}
+
+impl System<3, 3> for Pushing {
+    fn name(&self) -> &'static str {
+        "pushing"
+    }
+
+    fn propagate(&self, x: &State<3>, u: &Control<3>, dt: f64) -> State<3> {
+        let f = self.push_changes(&[*u])[0];
+        compose(x, &partial(&f, self.fraction(dt)))
+    }
+
+    fn jacobian_u(&self, x: &State<3>, u: &Control<3>, dt: f64) -> Jacobian<3, 3> {
+        let (f, df) = self.push_jacobians(&[*u])[0];
+        let s = self.fraction(dt);
+        // ∂partial/∂f by central differences (a closed form of three numbers; exact
+        // identity for a whole push), then the rotation into the world frame.
+        let dg = if s == 1.0 {
+            Jacobian::<3, 3>::identity()
+        } else {
+            let h = 1e-7;
+            Jacobian::<3, 3>::from_fn(|r, c| {
+                let (mut fp, mut fm) = (f, f);
+                fp[c] += h;
+                fm[c] -= h;
+                (partial(&fp, s)[r] - partial(&fm, s)[r]) / (2.0 * h)
+            })
+        };
+        let (sn, cs) = x[2].sin_cos();
+        let rot = Jacobian::<3, 3>::new(cs, -sn, 0.0, sn, cs, 0.0, 0.0, 0.0, 1.0);
+        rot * dg * df
+    }
+
+    fn jacobian_x(&self, x: &State<3>, u: &Control<3>, dt: f64) -> Jacobian<3, 3> {
+        let end = self.propagate(x, u, dt);
+        let (dx, dy) = (end[0] - x[0], end[1] - x[1]);
+        Jacobian::<3, 3>::new(1.0, 0.0, -dy, 0.0, 1.0, dx, 0.0, 0.0, 1.0)
+    }
+
+    fn control_lower(&self) -> Control<3> {
+        Control::<3>::new(FACES[0], self.side[0], self.distance[0])
+    }
+
+    fn control_upper(&self) -> Control<3> {
+        Control::<3>::new(FACES[3], self.side[1], self.distance[1])
+    }
+
+    fn clamp_control(&self, u: &Control<3>) -> Control<3> {
+        let c = u.sup(&self.control_lower()).inf(&self.control_upper());
+        let face = FACES.iter().copied().min_by(|a, b| (a - c[0]).abs().total_cmp(&(b - c[0]).abs())).expect("four faces");
+        Control::<3>::new(face, c[1], c[2])
+    }
+
+    fn sample_control<R: Rng + ?Sized>(&self, rng: &mut R) -> Control<3> {
+        Control::<3>::new(
+            FACES[rng.random_range(0..FACES.len())],
+            rng.random_range(self.side[0]..=self.side[1]),
+            rng.random_range(self.distance[0]..=self.distance[1]),
+        )
+    }
+
+    #[inline]
+    fn distance(&self, a: &State<3>, b: &State<3>) -> f64 {
+        self.position_weight * (a[0] - b[0]).hypot(a[1] - b[1]) + self.angle_weight * angle::diff(a[2], b[2]).abs()
+    }
+
+    fn position_weight(&self) -> f64 {
+        self.position_weight
+    }
+
+    fn position(&self, x: &State<3>) -> [f64; 3] {
+        [x[0], x[1], 0.0]
+    }
+
+    fn workspace_dims(&self) -> usize {
+        2
+    }
+
+    /// As the car's: (w_p·x, w_p·y, w_a·θ), θ wrapping.
+    fn index_point(&self, x: &State<3>) -> IndexPoint {
+        [self.position_weight * x[0], self.position_weight * x[1], self.angle_weight * x[2], 0.0, 0.0, 0.0]
+    }
+
+    fn index_dims(&self) -> usize {
+        3
+    }
+
+    fn index_bounds(&self, lo: &[f64; 3], hi: &[f64; 3]) -> (IndexPoint, IndexPoint) {
+        let (p, a, pi) = (self.position_weight, self.angle_weight, std::f64::consts::PI);
+        ([p * lo[0], p * lo[1], -a * pi, 0.0, 0.0, 0.0], [p * hi[0], p * hi[1], a * pi, 0.0, 0.0, 0.0])
+    }
+
+    fn index_groups(&self) -> [u8; INDEX_DIMS] {
+        [0, 0, 1, 1, 1, 1]
+    }
+
+    fn index_periodic(&self) -> [bool; INDEX_DIMS] {
+        [false, false, true, false, false, false]
+    }
+
+    fn sample_state<R: Rng + ?Sized>(&self, rng: &mut R, lo: &[f64; 3], hi: &[f64; 3]) -> State<3> {
+        State::<3>::new(
+            rng.random_range(lo[0]..hi[0]),
+            rng.random_range(lo[1]..hi[1]),
+            rng.random_range(-std::f64::consts::PI..std::f64::consts::PI),
+        )
+    }
+
+    fn normalize(&self, x: State<3>) -> State<3> {
+        State::<3>::new(x[0], x[1], angle::wrap(x[2]))
+    }
+
+    fn difference(&self, a: &State<3>, b: &State<3>) -> State<3> {
+        State::<3>::new(a[0] - b[0], a[1] - b[1], angle::diff(a[2], b[2]))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::system::testing::*;
+
+    /// The shipped model (config/models/pushing/mlp.json).
+    fn shipped() -> Pushing {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/models/pushing/mlp.json");
+        Pushing::new(Arc::new(Mlp::load(&path).expect("the shipped pushing model")), 1.0)
+    }
+
+    #[test]
+    fn the_control_jacobian_matches_finite_differences_in_side_and_distance() {
+        let p = shipped();
+        let x = State::<3>::new(0.1, -0.5, 0.7);
+        for u in [Control::<3>::new(0.25, 0.1, 0.08), Control::<3>::new(0.5, -0.3, 0.05), Control::<3>::new(0.0, 0.2, 0.12)] {
+            for dt in [1.0, 0.4] {
+                let (an, fd) = (p.jacobian_u(&x, &u, dt), finite_difference_u(&p, &x, &u, dt));
+                for r in 0..3 {
+                    assert_eq!(an[(r, 0)], 0.0, "the face's column is zero");
+                    for c in 1..3 {
+                        assert!((an[(r, c)] - fd[(r, c)]).abs() < 1e-5 * (1.0 + fd[(r, c)].abs()), "{u:?} dt {dt} [{r},{c}]: {an} vs {fd}");
+                    }
+                }
+                let (anx, fdx) = (p.jacobian_x(&x, &u, dt), finite_difference_x(&p, &x, &u, dt));
+                assert!((anx - fdx).abs().max() < 1e-6, "{anx} vs {fdx}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_batched_vector_jacobian_product_is_the_jacobians() {
+        let p = shipped();
+        let us = [Control::<3>::new(0.25, 0.1, 0.08), Control::<3>::new(0.75, -0.3, 0.02)];
+        let up = [[1.0, -2.0, 0.5], [0.3, 0.0, -1.0]];
+        let (f, g) = p.push_vjp(&us, &up);
+        for (k, (fk, jk)) in p.push_jacobians(&us).into_iter().enumerate() {
+            // Equal up to rounding (the matrix kernels block batches of other widths apart).
+            assert!((0..3).all(|i| (f[k][i] - fk[i]).abs() < 1e-12), "{:?} vs {fk:?}", f[k]);
+            let expected = jk.transpose() * nalgebra::Vector3::from(up[k]);
+            assert!((g[k] - expected).abs().max() < 1e-12, "{} vs {expected}", g[k]);
+        }
+    }
+
+    #[test]
+    fn fractions_of_a_push_compose_to_the_whole_push() {
+        let p = shipped();
+        let (x, u) = (State::<3>::new(0.0, -0.6, -2.0), Control::<3>::new(0.75, 0.35, 0.13));
+        let whole = p.propagate(&x, &u, 1.0);
+        let mut y = x;
+        for _ in 0..8 {
+            y = p.propagate(&y, &u, 0.125);
+        }
+        assert!(p.distance(&whole, &y) < 1e-12, "{whole} vs {y}");
+        assert!(p.distance(&x, &p.propagate(&x, &u, 0.0)) < 1e-15);
+        // The whole push is the network's change applied in the object's frame.
+        let f = p.push_changes(&[u])[0];
+        let (s, c) = x[2].sin_cos();
+        assert!((whole[0] - (x[0] + c * f[0] - s * f[1])).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_model_pushes_the_box_away_from_the_pushed_face() {
+        let p = shipped();
+        let x = State::<3>::zeros();
+        // Face 0 is the +x face, pushed towards −x; face 0.25 the +y face, towards −y.
+        let a = p.propagate(&x, &Control::<3>::new(0.0, 0.0, 0.13), 1.0);
+        let b = p.propagate(&x, &Control::<3>::new(0.25, 0.0, 0.13), 1.0);
+        assert!(a[0] < -0.08 && a[1].abs() < 0.02, "{a}");
+        assert!(b[1] < -0.08 && b[0].abs() < 0.02, "{b}");
+        assert!(p.distance(&x, &p.propagate(&x, &Control::<3>::new(0.5, 0.0, 0.0), 1.0)) < 0.01);
+    }
+
+    #[test]
+    fn faces_are_discrete_in_sampling_and_clamping() {
+        let p = shipped();
+        let mut rng = crate::rng::stream(3, 0);
+        for _ in 0..200 {
+            let u = p.sample_control(&mut rng);
+            assert!(FACES.contains(&u[0]) && u[1].abs() <= 0.4 && (0.0..=0.13).contains(&u[2]), "{u}");
+        }
+        assert_eq!(p.clamp_control(&Control::<3>::new(0.3, 0.9, -1.0)), Control::<3>::new(0.25, 0.4, 0.0));
+        assert_eq!(p.clamp_control(&Control::<3>::new(2.0, 0.0, 0.05))[0], 0.75);
+    }
+
+    #[test]
+    fn the_index_bound_holds() {
+        index_bound_holds(&shipped(), &[-0.9, -0.9, 0.0], &[0.76, -0.3, 0.0]);
+    }
+}
