@@ -275,6 +275,13 @@ impl Scenario {
         let base = path.parent().unwrap_or(Path::new("."));
         file.scene = absolute(base, &file.scene);
         file.iceoryx2_config = file.iceoryx2_config.as_ref().map(|p| absolute(base, p));
+        // A bridge program given as a path is relative to the scenario, like the scene: made
+        // absolute so that the resolved copy in the run directory names the same program.
+        if let BridgeSpec::Command(argv) = &mut file.bridge {
+            if let Some(program) = argv.first_mut().filter(|p| p.contains('/')) {
+                *program = absolute(base, Path::new(program.as_str())).display().to_string();
+            }
+        }
         check(&file, path)?;
         let scene = Scene::load(&file.scene).map_err(|e| {
             // A scene file that cannot be read: name the scenario's field, and the file.
@@ -775,6 +782,30 @@ mod tests {
             }
         }
         Scenario::from_toml(&text, &path)
+    }
+
+    #[test]
+    fn a_relative_bridge_program_is_made_absolute_so_the_run_directory_copy_finds_it() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = std::env::temp_dir().join(format!("aura-bridge-path-{}", std::process::id()));
+        let (here, elsewhere) = (dir.join("scenarios"), dir.join("run"));
+        std::fs::create_dir_all(&here).unwrap();
+        std::fs::create_dir_all(&elsewhere).unwrap();
+        let program = here.join("bridge.sh");
+        std::fs::write(&program, "#!/bin/sh\n").unwrap();
+        std::fs::set_permissions(&program, std::fs::Permissions::from_mode(0o755)).unwrap();
+        let scene = test_sized("car_two_routes").parent().unwrap().join("../../config/scenes/car_two_routes.toml");
+        let text = std::fs::read_to_string(test_sized("car_two_routes"))
+            .unwrap()
+            .replace("scene = \"../../config/scenes/car_two_routes.toml\"", &format!("scene = {:?}", scene.display().to_string()))
+            .replace("bridge = \"builtin\"", "bridge = [\"./bridge.sh\", \"--flag\"]");
+        let s = Scenario::from_toml(&text, &here.join("s.toml")).unwrap();
+        let BridgeSpec::Command(argv) = &s.file.bridge else { panic!("a command bridge") };
+        assert_eq!(argv[0], std::fs::canonicalize(&program).unwrap().display().to_string());
+        assert_eq!(argv[1], "--flag", "arguments are the program's business");
+        // The resolved copy, read from another directory, names the same program.
+        Scenario::from_toml(&s.to_toml(), &elsewhere.join("scenario.toml")).unwrap();
+        std::fs::remove_dir_all(dir).unwrap();
     }
 
     #[test]
