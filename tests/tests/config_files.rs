@@ -9,8 +9,10 @@ fn shipped_scenarios_load() {
         ("config/scenarios/di_boxes", ClockMode::Realtime),
         ("config/scenarios/car_realtime_bench", ClockMode::Realtime),
         ("config/scenarios/car_soak", ClockMode::Realtime),
+        ("config/scenarios/car_mujoco", ClockMode::Realtime),
         ("tests/scenarios/car_two_routes", ClockMode::Lockstep),
         ("tests/scenarios/di_boxes", ClockMode::Lockstep),
+        ("tests/scenarios/push_gaussian", ClockMode::Lockstep),
     ] {
         let s = Scenario::load(repo().join(format!("{name}.toml"))).unwrap();
         assert_eq!(s.file.clock, clock, "{name}");

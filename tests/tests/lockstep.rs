@@ -19,7 +19,14 @@ fn check_replanner_split(cycles_csv: &str, cycles: usize) {
             continue;
         }
         let n = |i: usize| f[i].parse::<u64>().unwrap_or_else(|_| panic!("column {} in {line}", header[i]));
-        let expected: &[&str] = if f[c] == "0" { &["restart", "continue"] } else { &["reroot", "restart"] };
+        // A restart held (no plan found yet) is asked again from the same root and continues
+        // that search. The last target may follow a final approach (a control straight into
+        // the goal from just outside it), whose root is off the tree: planned afresh.
+        let expected: &[&str] = match f[c].parse::<usize>() {
+            Ok(0) => &["restart", "continue"],
+            Ok(k) if k == cycles => &["reroot", "restart", "continue", "fresh"],
+            _ => &["reroot", "restart", "continue"],
+        };
         assert!(expected.contains(&f[kind]), "cycle {}: replan `{}`", f[c], f[kind]);
         assert!(n(done) > 0 && n(search) > 0 && n(nodes) > 0, "{line}");
         let _ = n(reroot);
@@ -82,4 +89,9 @@ fn car_two_routes_reaches_the_goal_and_repeats_byte_for_byte() {
 #[test]
 fn di_boxes_reaches_the_goal_and_repeats_byte_for_byte() {
     run_twice("di_boxes.toml");
+}
+
+#[test]
+fn pushing_with_the_learned_model_reaches_the_goal_and_repeats_byte_for_byte() {
+    run_twice("push_gaussian.toml");
 }

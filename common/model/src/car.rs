@@ -123,6 +123,10 @@ impl System<3, 2> for KinematicCar {
         [0, 0, 1, 1, 1, 1]
     }
 
+    fn planar_angle_weight(&self) -> Option<f64> {
+        Some(self.angle_weight)
+    }
+
     fn index_periodic(&self) -> [bool; INDEX_DIMS] {
         [false, false, true, false, false, false]
     }

@@ -19,7 +19,7 @@ use std::sync::Arc;
 /// The push faces.
 pub const FACES: [f64; 4] = [0.0, 0.25, 0.5, 0.75];
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Pushing {
     pub model: Arc<Mlp>,
     /// Seconds of one whole push (the interval the network was trained on).
@@ -211,6 +211,10 @@ impl System<3, 3> for Pushing {
 
     fn index_groups(&self) -> [u8; INDEX_DIMS] {
         [0, 0, 1, 1, 1, 1]
+    }
+
+    fn planar_angle_weight(&self) -> Option<f64> {
+        Some(self.angle_weight)
     }
 
     fn index_periodic(&self) -> [bool; INDEX_DIMS] {

@@ -69,6 +69,13 @@ pub trait System<const NX: usize, const NU: usize>: Clone + Send + Sync + std::f
         [0; INDEX_DIMS]
     }
 
+    /// `Some(w)` for a planar pose state (x, y, θ, …) whose metric is ‖Δxy‖ + w·|wrap Δθ|:
+    /// the optimiser's loss is then that metric squared (the reference's car and pushing
+    /// loss); `None` (the default): the squared Euclidean distance.
+    fn planar_angle_weight(&self) -> Option<f64> {
+        None
+    }
+
     /// Which index axes wrap around (an angle).
     fn index_periodic(&self) -> [bool; INDEX_DIMS] {
         [false; INDEX_DIMS]

@@ -79,6 +79,7 @@ fn main() {
         match &s.system {
             SystemSpec::KinematicCar(c) => measure(c, &s, closed_loop),
             SystemSpec::DoubleIntegrator(d) => measure(d, &s, closed_loop),
+            SystemSpec::Pushing(_) => unreachable!("only the car and double-integrator scenes are measured"),
         }
     }
 }

@@ -3,7 +3,8 @@
 use aura_model::{State, System};
 use aura_optimise::{CarLoss, SquaredEuclidean, TerminalLoss};
 
-/// Car: (‖Δxy‖ + w·|wrap Δθ|)²; every other system: squared Euclidean distance (reference).
+/// A planar pose system (car, pushing): (‖Δxy‖ + w·|wrap Δθ|)²; every other system: squared
+/// Euclidean distance (reference). The system says which ([`System::planar_angle_weight`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SceneLoss {
     Car(CarLoss),
@@ -11,14 +12,10 @@ pub enum SceneLoss {
 }
 
 impl SceneLoss {
-    pub fn for_system<const NX: usize, const NU: usize, S: System<NX, NU>>(
-        system: &S,
-        angle_weight: Option<f64>,
-    ) -> Self {
-        if system.name() == "kinematic_car" && NX == 3 {
-            SceneLoss::Car(CarLoss { angle_weight: angle_weight.unwrap_or(0.5) })
-        } else {
-            SceneLoss::Euclidean
+    pub fn for_system<const NX: usize, const NU: usize, S: System<NX, NU>>(system: &S) -> Self {
+        match system.planar_angle_weight() {
+            Some(angle_weight) if NX >= 3 => SceneLoss::Car(CarLoss { angle_weight }),
+            _ => SceneLoss::Euclidean,
         }
     }
 }

@@ -10,7 +10,7 @@ use crate::replanner::instant_of;
 use crate::scenario::{ClockMode, Scenario};
 use crate::service::{self, Ctx, Exit};
 use aura_bus::*;
-use aura_model::{Scene, System, SystemSpec};
+use aura_model::{Scene, System};
 use aura_optimise::{AdamSettings, Child, OptimiserSettings, RecoveryOptimiser, Until};
 use std::sync::atomic::AtomicBool;
 
@@ -26,13 +26,9 @@ pub fn run(ctx: Ctx) -> Result<Exit> {
 
 struct Job;
 
-/// The scene's loss: the car metric's angle weight, Euclidean otherwise.
-pub fn scene_loss<const NX: usize, const NU: usize, S: System<NX, NU>>(system: &S, scene: &Scene) -> SceneLoss {
-    let w = match &scene.system {
-        SystemSpec::KinematicCar(c) => Some(c.angle_weight),
-        _ => None,
-    };
-    SceneLoss::for_system(system, w)
+/// The scene's loss, as its system declares it.
+pub fn scene_loss<const NX: usize, const NU: usize, S: System<NX, NU>>(system: &S, _scene: &Scene) -> SceneLoss {
+    SceneLoss::for_system(system)
 }
 
 /// The optimiser's work without any bus: one target in, one candidate batch out.

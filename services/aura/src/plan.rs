@@ -207,8 +207,5 @@ fn plan_json<const NX: usize, const NU: usize, S: System<NX, NU>>(
 }
 
 fn system_name(scene: &Scene) -> &'static str {
-    match scene.system {
-        aura_model::SystemSpec::KinematicCar(_) => "kinematic_car",
-        aura_model::SystemSpec::DoubleIntegrator(_) => "double_integrator",
-    }
+    scene.system.name()
 }

@@ -167,6 +167,7 @@ pub fn run(config: &TrackingConfig, progress: &(dyn Fn() + Sync)) -> Result<Trac
             run_with(car, loss, config, progress)
         }
         SystemSpec::DoubleIntegrator(di) => run_with(di, SquaredEuclidean, config, progress),
+        SystemSpec::Pushing(p) => run_with(p, CarLoss { angle_weight: p.angle_weight }, config, progress),
     }
 }
 
@@ -177,6 +178,9 @@ fn error_norm(system: &SystemSpec) -> String {
             "sqrt of the optimiser's loss: |dxy| + {}*|wrap(dtheta)| (scene metric, OMPL SE(2) distance)",
             c.angle_weight
         ),
+        SystemSpec::Pushing(p) => {
+            format!("sqrt of the optimiser's loss: |dxy| + {}*|wrap(dtheta)| (scene metric)", p.angle_weight)
+        }
         SystemSpec::DoubleIntegrator(_) => {
             "sqrt of the optimiser's loss: Euclidean norm in R^6 (OMPL real-vector distance)".into()
         }
@@ -312,6 +316,7 @@ fn paper_row(system: &str) -> Option<PaperRow> {
     let (a, o) = match system {
         "kinematic_car" => (0.0188, 0.0689),
         "double_integrator" => (0.0048, 0.0130),
+        "pushing" => (0.0515, 0.0744),
         _ => return None,
     };
     Some(PaperRow { aura_mean_error: a, open_loop_mean_error: o, reduction_percent: 100.0 * (1.0 - a / o) })

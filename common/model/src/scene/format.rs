@@ -39,6 +39,16 @@ pub struct RawDynamics {
     pub velocity: Option<[f64; 2]>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub acceleration: Option<[f64; 2]>,
+    /// Pushing: the learned model's weight file, relative to the scene file (absolute in a
+    /// resolved scene).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<String>,
+    /// Pushing: the contact offset along the face, as a fraction of its length.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub side: Option<[f64; 2]>,
+    /// Pushing: the pusher's travel per push, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub distance: Option<[f64; 2]>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

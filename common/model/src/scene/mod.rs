@@ -12,6 +12,7 @@ mod validate;
 use crate::car::KinematicCar;
 use crate::collision::CollisionWorld;
 use crate::double_integrator::DoubleIntegrator;
+use crate::pushing::Pushing;
 use crate::system::{State, System};
 use std::path::{Path, PathBuf};
 
@@ -113,6 +114,19 @@ pub struct SstParams {
 pub enum SystemSpec {
     KinematicCar(KinematicCar),
     DoubleIntegrator(DoubleIntegrator),
+    /// Planar pushing with a learned model (x, y, θ of the object; face, side, distance).
+    Pushing(Pushing),
+}
+
+impl SystemSpec {
+    /// The system's name ([`System::name`]).
+    pub fn name(&self) -> &'static str {
+        match self {
+            SystemSpec::KinematicCar(s) => s.name(),
+            SystemSpec::DoubleIntegrator(s) => s.name(),
+            SystemSpec::Pushing(s) => s.name(),
+        }
+    }
 }
 
 /// Code that is generic over the system of a scene: [`Scene::visit`] calls it with the
@@ -185,7 +199,7 @@ impl Scene {
     /// the plant can leave it, and no plan means anything.
     pub fn noise_leaves_workspace(&self, scale: f64) -> Option<String> {
         let (sigma, what) = match self.system {
-            SystemSpec::KinematicCar(_) => (self.noise_sigma[0], "position"),
+            SystemSpec::KinematicCar(_) | SystemSpec::Pushing(_) => (self.noise_sigma[0], "position"),
             SystemSpec::DoubleIntegrator(_) => (self.noise_sigma[3] * self.control_duration, "velocity × Δt"),
         };
         let step = 3.0 * sigma * scale;
@@ -203,6 +217,7 @@ impl Scene {
         match &self.system {
             SystemSpec::KinematicCar(s) => v.visit::<3, 2, _>(s, self),
             SystemSpec::DoubleIntegrator(s) => v.visit::<6, 3, _>(s, self),
+            SystemSpec::Pushing(s) => v.visit::<3, 3, _>(s, self),
         }
     }
 

@@ -17,7 +17,7 @@ fn broken(edit: impl FnOnce(&mut serde_json::Value)) -> SceneError {
 
 #[test]
 fn toml_and_neutral_json_give_the_same_scenes() {
-    for name in ["car_two_routes", "di_boxes", "car_wide", "di_wide"] {
+    for name in ["car_two_routes", "di_boxes", "car_wide", "di_wide", "push_table"] {
         let t = Scene::load(config(&format!("{name}.toml"))).unwrap();
         let j = Scene::load(config(&format!("neutral/{name}.json"))).unwrap();
         assert_eq!(Scene { source: PathBuf::new(), ..t }, Scene { source: PathBuf::new(), ..j }, "{name}");
@@ -248,4 +248,34 @@ fn only_regular_files_of_bounded_size_are_read() {
     assert!(Scene::load(dir.join("array.json")).unwrap_err().reason.contains("JSON object"));
     assert!(Scene::load("/dev/zero.toml").is_err());
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_pushing_scene_loads_its_model_and_refuses_what_does_not_fit() {
+    let s = Scene::load(config("push_table.toml")).unwrap();
+    let SystemSpec::Pushing(p) = &s.system else { panic!("not a pushing scene") };
+    assert_eq!((p.model.inputs(), p.model.outputs(), p.side, p.distance), (3, 3, [-0.4, 0.4], [0.0, 0.13]));
+    assert_eq!(s.noise_sigma, vec![0.003, 0.003, 0.05]);
+    assert_eq!(s.system.name(), "pushing");
+    // The resolved form names the model absolutely, so a copy elsewhere still loads it.
+    assert!(Path::new(s.raw.dynamics.model.as_deref().unwrap()).is_absolute());
+    let elsewhere = Scene::from_json(&s.to_json(), Path::new("/tmp/elsewhere/scene.json")).unwrap();
+    assert_eq!(elsewhere.system, s.system);
+
+    let text = std::fs::read_to_string(config("neutral/push_table.json")).unwrap();
+    let bad = |from: &str, to: &str| {
+        let t = text.replacen(from, to, 1);
+        assert_ne!(t, text, "{from}");
+        Scene::from_json(&t, &config("neutral/bad.json")).unwrap_err()
+    };
+    let e = bad("mlp.json", "missing.json");
+    assert!(e.field == "dynamics.model" && e.reason.contains("missing.json"), "{e}");
+    let e = bad("\"side\": [-0.4, 0.4]", "\"side\": [-0.5, 0.4]");
+    assert!(e.field == "dynamics.side" && e.reason.contains("trained"), "{e}");
+    let e = bad("\"side\": [-0.4, 0.4],", "\"side\": [-0.4, 0.4], \"wheelbase\": 0.3,");
+    assert_eq!(e.field, "dynamics.wheelbase", "{e}");
+    // A car scene has no model.
+    let car = car_json().replacen("\"wheelbase\": 0.2965", "\"wheelbase\": 0.2965, \"model\": \"x.json\"", 1);
+    let e = Scene::from_json(&car, Path::new("bad.json")).unwrap_err();
+    assert_eq!(e.field, "dynamics.model", "{e}");
 }

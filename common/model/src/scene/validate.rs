@@ -4,8 +4,11 @@ use super::{Scene, SceneError, SstParams, SystemSpec};
 use crate::car::KinematicCar;
 use crate::collision::{CollisionWorld, Obstacle};
 use crate::double_integrator::DoubleIntegrator;
+use crate::pushing::Pushing;
 use crate::system::System;
+use aura_learned::Mlp;
 use std::path::Path;
+use std::sync::Arc;
 
 /// The largest size of any number of a scene (metres, seconds, weights).
 pub const MAGNITUDE: f64 = 1e6;
@@ -146,8 +149,52 @@ pub(crate) fn check_edge_cost(
     Ok(())
 }
 
-pub(crate) fn validate(raw: RawScene, file: &Path) -> Result<Scene, SceneError> {
+/// The pushing system of a scene: its model file loaded (path made absolute in `raw`, so
+/// that a resolved scene written elsewhere still finds it), its control ranges within the
+/// ranges the model was trained on, its metric; car and double-integrator fields refused.
+fn pushing_model(c: &Checker, raw: &mut RawScene) -> Result<Pushing, SceneError> {
+    let d = &raw.dynamics;
+    for (field, set) in [
+        ("dynamics.wheelbase", d.wheelbase.is_some()),
+        ("dynamics.speed", d.speed.is_some()),
+        ("dynamics.steering", d.steering.is_some()),
+        ("dynamics.velocity", d.velocity.is_some()),
+        ("dynamics.acceleration", d.acceleration.is_some()),
+        ("metric.velocity_weight", raw.metric.velocity_weight.is_some()),
+        ("noise.velocity_sigma", raw.noise.velocity_sigma.is_some()),
+    ] {
+        c.foreign(field, &set.then_some(()), "pushing", "car or double-integrator")?;
+    }
+    let rel = d.model.as_deref().ok_or_else(|| c.err("dynamics.model", "missing (the learned model's weight file)"))?;
+    let path = c.file.parent().unwrap_or(Path::new(".")).join(rel);
+    let mlp = Mlp::load(&path).map_err(|e| c.err("dynamics.model", e.to_string()))?;
+    if (mlp.inputs(), mlp.outputs()) != (3, 3) {
+        return Err(c.err("dynamics.model", format!("a pushing model maps 3 inputs to 3 outputs, this one {} to {}", mlp.inputs(), mlp.outputs())));
+    }
+    let mut p = Pushing::new(Arc::new(mlp), c.scale("control_duration", raw.control_duration)?);
+    // The model was trained on side ±0.4 and distance 0–0.13 m: no extrapolation.
+    for (field, r, trained) in [("dynamics.side", d.side, p.side), ("dynamics.distance", d.distance, p.distance)] {
+        let r = c.range(field, r)?;
+        if r[0] < trained[0] || r[1] > trained[1] {
+            return Err(c.err(field, format!("{r:?} leaves the range the model was trained on, {trained:?}")));
+        }
+    }
+    p.side = c.range("dynamics.side", d.side)?;
+    p.distance = c.range("dynamics.distance", d.distance)?;
+    p.position_weight = c.scale("metric.position_weight", raw.metric.position_weight)?;
+    p.angle_weight = c.weight("metric.angle_weight", raw.metric.angle_weight)?;
+    raw.dynamics.model = Some(std::fs::canonicalize(&path).unwrap_or(path).display().to_string());
+    Ok(p)
+}
+
+pub(crate) fn validate(mut raw: RawScene, file: &Path) -> Result<Scene, SceneError> {
     let c = Checker { file };
+    if raw.system != "pushing" {
+        for (field, v) in [("dynamics.model", raw.dynamics.model.is_some()), ("dynamics.side", raw.dynamics.side.is_some()), ("dynamics.distance", raw.dynamics.distance.is_some())] {
+            c.foreign(field, &v.then_some(()), &raw.system, "pushing")?;
+        }
+    }
+    let pushing = if raw.system == "pushing" { Some(pushing_model(&c, &mut raw)?) } else { None };
     let d = &raw.dynamics;
     let (system, noise_sigma) = match raw.system.as_str() {
         "kinematic_car" => {
@@ -190,14 +237,20 @@ pub(crate) fn validate(raw: RawScene, file: &Path) -> Result<Scene, SceneError> 
             let v = c.sigma("noise.velocity_sigma", raw.noise.velocity_sigma)?;
             (SystemSpec::DoubleIntegrator(di), vec![0.0, 0.0, 0.0, v, v, v])
         }
+        "pushing" => {
+            let p = c.sigma("noise.position_sigma", raw.noise.position_sigma)?;
+            let a = c.sigma("noise.angle_sigma", raw.noise.angle_sigma)?;
+            (SystemSpec::Pushing(pushing.expect("loaded above")), vec![p, p, a])
+        }
         other => {
-            return Err(
-                c.err("system", format!("unknown system `{other}`: expected `kinematic_car` or `double_integrator`"))
-            )
+            return Err(c.err(
+                "system",
+                format!("unknown system `{other}`: expected `kinematic_car`, `double_integrator` or `pushing`"),
+            ))
         }
     };
     let (dims, state_dim) = match &system {
-        SystemSpec::KinematicCar(_) => (2, 3),
+        SystemSpec::KinematicCar(_) | SystemSpec::Pushing(_) => (2, 3),
         SystemSpec::DoubleIntegrator(_) => (3, 6),
     };
 
@@ -269,7 +322,7 @@ pub(crate) fn validate(raw: RawScene, file: &Path) -> Result<Scene, SceneError> 
     check_endpoints(&scene, &c)?;
     if let Some(why) = scene.noise_leaves_workspace(1.0) {
         let field = match scene.system {
-            SystemSpec::KinematicCar(_) => "noise.position_sigma",
+            SystemSpec::KinematicCar(_) | SystemSpec::Pushing(_) => "noise.position_sigma",
             SystemSpec::DoubleIntegrator(_) => "noise.velocity_sigma",
         };
         return Err(c.err(field, why));
@@ -299,5 +352,6 @@ fn check_endpoints(scene: &Scene, c: &Checker) -> Result<(), SceneError> {
     match &scene.system {
         SystemSpec::KinematicCar(s) => check(s, scene, c),
         SystemSpec::DoubleIntegrator(s) => check(s, scene, c),
+        SystemSpec::Pushing(s) => check(s, scene, c),
     }
 }
