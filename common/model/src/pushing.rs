@@ -156,6 +156,43 @@ impl System<3, 3> for Pushing {
         Jacobian::<3, 3>::new(1.0, 0.0, -dy, 0.0, 1.0, dx, 0.0, 0.0, 1.0)
     }
 
+    const BATCHED: bool = true;
+
+    /// One forward pass for the batch when it holds whole pushes.
+    fn propagate_batch(&self, xs: &[State<3>], us: &[Control<3>], dt: f64, out: &mut [State<3>]) {
+        let s = self.fraction(dt);
+        for (k, f) in self.push_changes(us).iter().enumerate() {
+            out[k] = compose(&xs[k], &partial(f, s));
+        }
+    }
+
+    /// One backward pass for the batch when it holds whole pushes: x' = x ⊕ f(u) moves by
+    /// R(θ)·f_xy and f_θ, so the gradient on f is (Rᵀ·g_xy, g_θ).
+    fn vjp_u_batch(&self, xs: &[State<3>], us: &[Control<3>], dt: f64, upstream: &[State<3>], out: &mut [Control<3>]) {
+        if self.fraction(dt) != 1.0 {
+            for k in 0..xs.len() {
+                out[k] = self.jacobian_u(&xs[k], &us[k], dt).tr_mul(&upstream[k]);
+            }
+            return;
+        }
+        let on_f: Vec<[f64; 3]> = xs
+            .iter()
+            .zip(upstream)
+            .map(|(x, g)| {
+                let (s, c) = x[2].sin_cos();
+                [c * g[0] + s * g[1], -s * g[0] + c * g[1], g[2]]
+            })
+            .collect();
+        let (_, grads) = self.push_vjp(us, &on_f);
+        out[..grads.len()].copy_from_slice(&grads);
+    }
+
+    /// The reference's descent: the face fixed, the side within ±0.08 and the distance
+    /// within ±0.01 m of the initial guess.
+    fn control_trust_region(&self) -> Option<Control<3>> {
+        Some(Control::<3>::new(0.0, 0.08, 0.01))
+    }
+
     fn control_lower(&self) -> Control<3> {
         Control::<3>::new(FACES[0], self.side[0], self.distance[0])
     }
@@ -279,6 +316,24 @@ mod tests {
             assert!((0..3).all(|i| (f[k][i] - fk[i]).abs() < 1e-12), "{:?} vs {fk:?}", f[k]);
             let expected = jk.transpose() * nalgebra::Vector3::from(up[k]);
             assert!((g[k] - expected).abs().max() < 1e-12, "{} vs {expected}", g[k]);
+        }
+    }
+
+    #[test]
+    fn the_batched_passes_equal_the_row_by_row_ones() {
+        let p = shipped();
+        let xs = [State::<3>::new(0.1, -0.5, 0.7), State::<3>::new(-0.3, -0.6, -2.5)];
+        let us = [Control::<3>::new(0.25, 0.1, 0.08), Control::<3>::new(0.75, -0.3, 0.02)];
+        let up = [State::<3>::new(1.0, -2.0, 0.5), State::<3>::new(0.3, 0.0, -1.0)];
+        for dt in [1.0, 0.5] {
+            let (mut ends, mut grads) = ([State::<3>::zeros(); 2], [Control::<3>::zeros(); 2]);
+            p.propagate_batch(&xs, &us, dt, &mut ends);
+            p.vjp_u_batch(&xs, &us, dt, &up, &mut grads);
+            for k in 0..2 {
+                assert!(p.distance(&ends[k], &p.propagate(&xs[k], &us[k], dt)) < 1e-12);
+                let row = p.jacobian_u(&xs[k], &us[k], dt).tr_mul(&up[k]);
+                assert!((grads[k] - row).abs().max() < 1e-9, "dt {dt}: {} vs {row}", grads[k]);
+            }
         }
     }
 

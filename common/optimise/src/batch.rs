@@ -184,29 +184,49 @@ where
         let c = children.len();
         let dt = self.settings.control_duration;
         let sys = &self.system;
-        // Working state of the rows: three buffers per chunk, reused by every step.
+        // The rows' start states and targets, and working buffers reused by every step.
+        let xs: Vec<State<NX>> = (first..first + n).map(|r| samples[r / c]).collect();
+        let targets: Vec<State<NX>> = (first..first + n).map(|r| children[r % c].state).collect();
         let mut u: Vec<Control<NU>> = (0..n).map(|i| sys.clamp_control(&children[(first + i) % c].control)).collect();
+        let initial = u.clone();
+        let trust = sys.control_trust_region();
         let mut m = vec![Control::<NU>::zeros(); n];
         let mut v = vec![Control::<NU>::zeros(); n];
+        let (mut ends, mut g_end, mut g) = (vec![State::<NX>::zeros(); n], vec![State::<NX>::zeros(); n], vec![Control::<NU>::zeros(); n]);
         best_u.copy_from_slice(&u);
 
         let mut done = 0;
         for t in 1..=self.settings.iterations {
             let step = AdamStep::new(&self.settings.adam, t);
-            let (mut s, mut j) = (first / c, first % c);
+            if S::BATCHED {
+                // Through the model in passes: ends, the loss and its gradient per row,
+                // then ∂L/∂u = Jᵤᵀ·∂L/∂x_end for all rows at once.
+                sys.propagate_batch(&xs, &u, dt, &mut ends);
+                for i in 0..n {
+                    let (l, ge) = self.loss.value_and_gradient(&ends[i], &targets[i]);
+                    if l < best_l[i] {
+                        best_l[i] = l;
+                        best_u[i] = u[i];
+                    }
+                    g_end[i] = ge;
+                }
+                sys.vjp_u_batch(&xs, &u, dt, &g_end, &mut g);
+            } else {
+                for i in 0..n {
+                    let (l, gi) = row_gradient(sys, &self.loss, &xs[i], &u[i], &targets[i], dt);
+                    if l < best_l[i] {
+                        best_l[i] = l;
+                        best_u[i] = u[i];
+                    }
+                    g[i] = gi;
+                }
+            }
             for i in 0..n {
-                let (l, g) = row_gradient(sys, &self.loss, &samples[s], &u[i], &children[j].state, dt);
-                if l < best_l[i] {
-                    best_l[i] = l;
-                    best_u[i] = u[i];
+                step.apply(&mut u[i], &mut m[i], &mut v[i], &g[i]);
+                if let Some(r) = &trust {
+                    u[i] = u[i].sup(&(initial[i] - r)).inf(&(initial[i] + r));
                 }
-                step.apply(&mut u[i], &mut m[i], &mut v[i], &g);
                 u[i] = sys.clamp_control(&u[i]);
-                j += 1;
-                if j == c {
-                    j = 0;
-                    s += 1;
-                }
             }
             done = t;
             if until.reached() {

@@ -208,3 +208,23 @@ fn bad_settings_and_inputs_are_refused_with_a_reason() {
     let bad_child = Child { state: nan, ..ch };
     assert!(opt.optimise(&State::<3>::zeros(), &[bad_child], 0, None).unwrap_err().to_string().contains("child 0"));
 }
+
+/// The learned pushing model (config/models/pushing/mlp.json): descent moves only the
+/// side and the distance, within the reference's ±0.08 and ±0.01 m, and lands closer.
+#[test]
+fn pushing_descent_keeps_the_face_and_stays_in_its_trust_region() {
+    use aura_model::Pushing;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/models/pushing/mlp.json");
+    let p = Pushing::new(std::sync::Arc::new(aura_learned::Mlp::load(&path).unwrap()), 1.0);
+    let x = State::<3>::new(-0.2, -0.6, 0.3);
+    // The child a push reaches from x; the optimiser starts from a perturbed guess.
+    let target = Control::<3>::new(0.25, 0.15, 0.09);
+    let child = Child { state: p.propagate(&x, &target, 1.0), control: Control::<3>::new(0.25, 0.05, 0.1) };
+    let o = RecoveryOptimiser::new(p.clone(), CarLoss::default(), settings(1, vec![0.0; 3], 100)).unwrap();
+    let c = o.optimise_samples(vec![x], &[child], None).unwrap();
+    let u = c.controls[0];
+    assert_eq!(u[0], 0.25, "the face is held");
+    assert!((u[1] - 0.05).abs() <= 0.08 + 1e-12 && (u[2] - 0.1).abs() <= 0.01 + 1e-12, "{u}");
+    let before = CarLoss::default().value(&p.propagate(&x, &child.control, 1.0), &child.state);
+    assert!(c.errors[0] < 0.5 * before, "loss {before} → {}", c.errors[0]);
+}
