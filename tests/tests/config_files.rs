@@ -10,6 +10,7 @@ fn shipped_scenarios_load() {
         ("config/scenarios/car_realtime_bench", ClockMode::Realtime),
         ("config/scenarios/car_soak", ClockMode::Realtime),
         ("config/scenarios/car_mujoco", ClockMode::Realtime),
+        ("config/scenarios/push_gaussian", ClockMode::Realtime),
         ("tests/scenarios/car_two_routes", ClockMode::Lockstep),
         ("tests/scenarios/di_boxes", ClockMode::Lockstep),
         ("tests/scenarios/push_gaussian", ClockMode::Lockstep),

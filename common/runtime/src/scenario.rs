@@ -810,7 +810,7 @@ mod tests {
 
     #[test]
     fn shipped_scenarios_fit_the_memory_budget() {
-        let files = ["car_two_routes", "di_boxes", "car_realtime_bench", "car_soak", "car_mujoco"].map(shipped);
+        let files = ["car_two_routes", "di_boxes", "car_realtime_bench", "car_soak", "car_mujoco", "push_gaussian"].map(shipped);
         for path in files.into_iter().chain(["car_two_routes", "di_boxes", "push_gaussian"].map(test_sized)) {
             let s = Scenario::load(&path).unwrap();
             let name = path.display();

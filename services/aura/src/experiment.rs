@@ -38,6 +38,8 @@ pub enum ExperimentCommand {
 pub enum SystemArg {
     Car,
     DoubleIntegrator,
+    /// Planar pushing with the learned model (config/scenes/push_table.toml).
+    Pushing,
 }
 
 impl SystemArg {
@@ -45,6 +47,7 @@ impl SystemArg {
         match self {
             SystemArg::Car => "config/scenes/car_two_routes.toml",
             SystemArg::DoubleIntegrator => "config/scenes/di_boxes.toml",
+            SystemArg::Pushing => "config/scenes/push_table.toml",
         }
     }
 
@@ -53,6 +56,7 @@ impl SystemArg {
             (self, spec),
             (SystemArg::Car, SystemSpec::KinematicCar(_))
                 | (SystemArg::DoubleIntegrator, SystemSpec::DoubleIntegrator(_))
+                | (SystemArg::Pushing, SystemSpec::Pushing(_))
         )
     }
 }
