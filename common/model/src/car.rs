@@ -1,5 +1,6 @@
 //! The kinematic car (bicycle model) with a closed-form arc.
 use crate::angle;
+use crate::planar;
 use crate::system::{Control, IndexPoint, Jacobian, State, System, INDEX_DIMS};
 use rand::Rng;
 
@@ -86,8 +87,7 @@ impl System<3, 2> for KinematicCar {
 
     #[inline]
     fn distance(&self, a: &State<3>, b: &State<3>) -> f64 {
-        let dxy = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
-        self.position_weight * dxy + self.angle_weight * angle::diff(a[2], b[2]).abs()
+        planar::distance(self.position_weight, self.angle_weight, a, b)
     }
 
     fn position_weight(&self) -> f64 {
@@ -96,18 +96,16 @@ impl System<3, 2> for KinematicCar {
 
     #[inline]
     fn position(&self, x: &State<3>) -> [f64; 3] {
-        [x[0], x[1], 0.0]
+        planar::position(x)
     }
 
     fn workspace_dims(&self) -> usize {
         2
     }
 
-    /// (w_p·x, w_p·y, w_a·θ): since a + b ≥ √(a² + b²), the metric w_p‖Δxy‖ + w_a|Δθ| is at
-    /// least the Euclidean distance of these points, θ wrapping.
     #[inline]
     fn index_point(&self, x: &State<3>) -> IndexPoint {
-        [self.position_weight * x[0], self.position_weight * x[1], self.angle_weight * x[2], 0.0, 0.0, 0.0]
+        planar::index_point(self.position_weight, self.angle_weight, x)
     }
 
     fn index_dims(&self) -> usize {
@@ -115,12 +113,11 @@ impl System<3, 2> for KinematicCar {
     }
 
     fn index_bounds(&self, lo: &[f64; 3], hi: &[f64; 3]) -> (IndexPoint, IndexPoint) {
-        let (p, a, pi) = (self.position_weight, self.angle_weight, std::f64::consts::PI);
-        ([p * lo[0], p * lo[1], -a * pi, 0.0, 0.0, 0.0], [p * hi[0], p * hi[1], a * pi, 0.0, 0.0, 0.0])
+        planar::index_bounds(self.position_weight, self.angle_weight, lo, hi)
     }
 
     fn index_groups(&self) -> [u8; INDEX_DIMS] {
-        [0, 0, 1, 1, 1, 1]
+        planar::INDEX_GROUPS
     }
 
     fn planar_angle_weight(&self) -> Option<f64> {
@@ -128,23 +125,19 @@ impl System<3, 2> for KinematicCar {
     }
 
     fn index_periodic(&self) -> [bool; INDEX_DIMS] {
-        [false, false, true, false, false, false]
+        planar::INDEX_PERIODIC
     }
 
     fn sample_state<R: Rng + ?Sized>(&self, rng: &mut R, lo: &[f64; 3], hi: &[f64; 3]) -> State<3> {
-        State::<3>::new(
-            rng.random_range(lo[0]..hi[0]),
-            rng.random_range(lo[1]..hi[1]),
-            rng.random_range(-std::f64::consts::PI..std::f64::consts::PI),
-        )
+        planar::sample_state(rng, lo, hi)
     }
 
     fn normalize(&self, x: State<3>) -> State<3> {
-        State::<3>::new(x[0], x[1], angle::wrap(x[2]))
+        planar::normalize(x)
     }
 
     fn difference(&self, a: &State<3>, b: &State<3>) -> State<3> {
-        State::<3>::new(a[0] - b[0], a[1] - b[1], angle::diff(a[2], b[2]))
+        planar::difference(a, b)
     }
 }
 

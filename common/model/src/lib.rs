@@ -9,6 +9,7 @@ pub mod angle;
 pub mod car;
 pub mod collision;
 pub mod double_integrator;
+pub mod planar;
 pub mod pushing;
 pub mod rng;
 pub mod scene;

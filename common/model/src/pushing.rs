@@ -10,6 +10,7 @@
 //! from those four values, snapped to the nearest by `clamp_control`, and its column of
 //! ∂Γ/∂u is zero, so that gradient descent moves the side and the distance only.
 use crate::angle;
+use crate::planar;
 use crate::system::{Control, IndexPoint, Jacobian, State, System, INDEX_DIMS};
 use aura_learned::Mlp;
 use nalgebra::{DMatrix, Matrix2, Vector2};
@@ -217,24 +218,25 @@ impl System<3, 3> for Pushing {
 
     #[inline]
     fn distance(&self, a: &State<3>, b: &State<3>) -> f64 {
-        self.position_weight * (a[0] - b[0]).hypot(a[1] - b[1]) + self.angle_weight * angle::diff(a[2], b[2]).abs()
+        planar::distance(self.position_weight, self.angle_weight, a, b)
     }
 
     fn position_weight(&self) -> f64 {
         self.position_weight
     }
 
+    #[inline]
     fn position(&self, x: &State<3>) -> [f64; 3] {
-        [x[0], x[1], 0.0]
+        planar::position(x)
     }
 
     fn workspace_dims(&self) -> usize {
         2
     }
 
-    /// As the car's: (w_p·x, w_p·y, w_a·θ), θ wrapping.
+    #[inline]
     fn index_point(&self, x: &State<3>) -> IndexPoint {
-        [self.position_weight * x[0], self.position_weight * x[1], self.angle_weight * x[2], 0.0, 0.0, 0.0]
+        planar::index_point(self.position_weight, self.angle_weight, x)
     }
 
     fn index_dims(&self) -> usize {
@@ -242,12 +244,11 @@ impl System<3, 3> for Pushing {
     }
 
     fn index_bounds(&self, lo: &[f64; 3], hi: &[f64; 3]) -> (IndexPoint, IndexPoint) {
-        let (p, a, pi) = (self.position_weight, self.angle_weight, std::f64::consts::PI);
-        ([p * lo[0], p * lo[1], -a * pi, 0.0, 0.0, 0.0], [p * hi[0], p * hi[1], a * pi, 0.0, 0.0, 0.0])
+        planar::index_bounds(self.position_weight, self.angle_weight, lo, hi)
     }
 
     fn index_groups(&self) -> [u8; INDEX_DIMS] {
-        [0, 0, 1, 1, 1, 1]
+        planar::INDEX_GROUPS
     }
 
     fn planar_angle_weight(&self) -> Option<f64> {
@@ -255,23 +256,19 @@ impl System<3, 3> for Pushing {
     }
 
     fn index_periodic(&self) -> [bool; INDEX_DIMS] {
-        [false, false, true, false, false, false]
+        planar::INDEX_PERIODIC
     }
 
     fn sample_state<R: Rng + ?Sized>(&self, rng: &mut R, lo: &[f64; 3], hi: &[f64; 3]) -> State<3> {
-        State::<3>::new(
-            rng.random_range(lo[0]..hi[0]),
-            rng.random_range(lo[1]..hi[1]),
-            rng.random_range(-std::f64::consts::PI..std::f64::consts::PI),
-        )
+        planar::sample_state(rng, lo, hi)
     }
 
     fn normalize(&self, x: State<3>) -> State<3> {
-        State::<3>::new(x[0], x[1], angle::wrap(x[2]))
+        planar::normalize(x)
     }
 
     fn difference(&self, a: &State<3>, b: &State<3>) -> State<3> {
-        State::<3>::new(a[0] - b[0], a[1] - b[1], angle::diff(a[2], b[2]))
+        planar::difference(a, b)
     }
 }
 
