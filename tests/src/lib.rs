@@ -20,7 +20,10 @@ pub fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ is in the repository").to_path_buf()
 }
 
-const SERVICES: [&str; 7] = [
+/// Built together in one cargo call, so that every test binary asks for the same feature
+/// set and no build undoes another's (the `aura` tool is among them).
+const BINARIES: [&str; 8] = [
+    "aura",
     "aura-supervisor",
     "aura-executor",
     "aura-replanner",
@@ -30,7 +33,8 @@ const SERVICES: [&str; 7] = [
     "aura-mppi-service",
 ];
 
-/// Builds the service binaries (other packages' binaries are not built for this one's tests).
+/// Builds the service binaries and the `aura` tool (other packages' binaries are not built
+/// for this one's tests).
 pub fn build_services() {
     static BUILD: Once = Once::new();
     BUILD.call_once(|| {
@@ -39,7 +43,7 @@ pub fn build_services() {
         if bin_dir().file_name().is_some_and(|n| n == "release") {
             cmd.arg("--release");
         }
-        for s in SERVICES {
+        for s in BINARIES {
             cmd.args(["-p", s]);
         }
         let status = cmd.status().expect("cargo build runs");
@@ -47,18 +51,9 @@ pub fn build_services() {
     });
 }
 
-/// The `aura` command-line tool, built beside the services.
+/// The `aura` command-line tool, built with the services.
 pub fn aura_tool() -> PathBuf {
-    static BUILD: Once = Once::new();
-    BUILD.call_once(|| {
-        build_services();
-        let mut cmd = Command::new(env!("CARGO"));
-        cmd.args(["build", "-p", "aura"]).current_dir(repo());
-        if bin_dir().file_name().is_some_and(|n| n == "release") {
-            cmd.arg("--release");
-        }
-        assert!(cmd.status().expect("cargo build runs").success(), "building aura failed");
-    });
+    build_services();
     bin_dir().join("aura")
 }
 

@@ -29,7 +29,6 @@ use std::os::unix::fs::PermissionsExt;
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::sync::Once;
 use std::time::{Duration, Instant};
 
 /// Every row's process runs under this data limit, and its peak RSS must stay below it.
@@ -1715,19 +1714,9 @@ fn aura_bin_dir() -> PathBuf {
 }
 
 fn build_aura() {
-    static BUILD: Once = Once::new();
-    BUILD.call_once(|| {
-        if std::env::var_os("AURA_BIN_DIR").is_some() {
-            return;
-        }
-        build_services();
-        let mut cmd = Command::new(env!("CARGO"));
-        cmd.args(["build", "-p", "aura"]).current_dir(repo());
-        if bin_dir().file_name().is_some_and(|n| n == "release") {
-            cmd.arg("--release");
-        }
-        assert!(cmd.status().expect("cargo build runs").success(), "building aura failed");
-    });
+    if std::env::var_os("AURA_BIN_DIR").is_none() {
+        aura_tool();
+    }
 }
 
 struct Ran {
