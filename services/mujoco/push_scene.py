@@ -26,6 +26,10 @@ T = 2 s (so the integrated displacement is exactly the travel), then backs the r
 off 10 mm (0.1 s) and lets the box settle (until it is still, at most 1 s), and returns the box's SE(2) change (dx, dy, dtheta) in the box's
 initial frame (= the world frame, since it starts at the origin with theta = 0),
 dtheta wrapped to (-pi, pi].
+
+`push_from(model, data, face, side, distance)` is the same push from wherever the box is
+now (no reset; the controls in the box's current frame), returning its new world pose;
+`place_box` puts it at rest at a pose, `box_pose` reads it (the pushing bridge's plant).
 """
 
 from __future__ import annotations
@@ -160,7 +164,15 @@ def push(model: mujoco.MjModel, data: mujoco.MjData, face: float, side: float,
     data.qpos[box_q:box_q + 7] = (0.0, 0.0, box_z, 1.0, 0.0, 0.0, 0.0)
     data.qpos[rod_x], data.qpos[rod_y] = start
     mujoco.mj_forward(model, data)
+    _drive(model, data, start, direction, travel, monitor)
+    q = data.qpos[box_q:box_q + 7]
+    return float(q[0]), float(q[1]), wrap_angle(_yaw(q[3:7]))
 
+
+def _drive(model: mujoco.MjModel, data: mujoco.MjData, start: np.ndarray,
+           direction: np.ndarray, travel: float, monitor=None) -> None:
+    """The rod's stroke from `start` (world frame) by `travel` along the unit `direction`,
+    its retreat and the box's settling (see the module doc), from the data's state as it is."""
     dt = model.opt.timestep
     n_push = int(round(PUSH_DURATION / dt))
     T = n_push * dt
@@ -197,5 +209,57 @@ def push(model: mujoco.MjModel, data: mujoco.MjData, face: float, side: float,
             lin = math.hypot(data.qvel[box_v], data.qvel[box_v + 1])
             if lin < SETTLE_LIN_VEL and abs(data.qvel[box_v + 5]) < SETTLE_ANG_VEL:
                 break
+
+
+def box_pose(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[float, float, float]:
+    """The box's planar pose (x, y, theta) in the world frame, theta wrapped to (-pi, pi]."""
+    box_q = model.jnt_qposadr[model.joint("box").id]
     q = data.qpos[box_q:box_q + 7]
     return float(q[0]), float(q[1]), wrap_angle(_yaw(q[3:7]))
+
+
+def place_box(model: mujoco.MjModel, data: mujoco.MjData, x: float, y: float,
+              theta: float) -> None:
+    """Reset the scene with the box at rest, flat on the table at (x, y, theta), and the
+    rod 0.5 m off it along -x (out of contact; `push_from` moves it before each push)."""
+    mujoco.mj_resetData(model, data)
+    box_q = model.jnt_qposadr[model.joint("box").id]
+    half = 0.5 * theta
+    data.qpos[box_q:box_q + 7] = (x, y, BOX_SIZE[2] / 2, math.cos(half), 0.0, 0.0, math.sin(half))
+    data.qpos[model.jnt_qposadr[model.joint("rod_x").id]] = x - 0.5
+    data.qpos[model.jnt_qposadr[model.joint("rod_y").id]] = y
+    mujoco.mj_forward(model, data)
+
+
+def push_from(model: mujoco.MjModel, data: mujoco.MjData, face: float, side: float,
+              distance: float, monitor=None) -> tuple[float, float, float]:
+    """One push from the box's CURRENT state (no reset): face, side and distance are in the
+    box's frame at its present pose, so the rod is placed 5 mm off that face of the box
+    wherever it lies, then the stroke, retreat and settling are those of `push()`. Returns
+    the box's new world pose (x, y, theta). From the box at the origin (theta = 0) it is
+    `push()`'s change."""
+    if not 0.0 <= distance <= DISTANCE_MAX + 1e-12:
+        raise ValueError(f"distance must be in [0, {DISTANCE_MAX}] m, got {distance!r}")
+    contact, normal = face_geometry(face, side)
+    x, y, theta = box_pose(model, data)
+    c, s = math.cos(theta), math.sin(theta)
+    rot = np.array([[c, -s], [s, c]])
+    start = np.array([x, y]) + rot @ (contact + normal * (ROD_RADIUS + STANDOFF))
+    direction = rot @ -normal
+    rod_x = model.jnt_qposadr[model.joint("rod_x").id]
+    rod_y = model.jnt_qposadr[model.joint("rod_y").id]
+    data.qpos[rod_x], data.qpos[rod_y] = start
+    data.qvel[model.jnt_dofadr[model.joint("rod_x").id]] = 0.0
+    data.qvel[model.jnt_dofadr[model.joint("rod_y").id]] = 0.0
+    mujoco.mj_forward(model, data)
+    _drive(model, data, start, direction, distance + STANDOFF, monitor)
+    return box_pose(model, data)
+
+
+def rest(model: mujoco.MjModel, data: mujoco.MjData, seconds: float) -> None:
+    """Let `seconds` of time pass with the rod held where it is (no push)."""
+    rod_x = model.jnt_qposadr[model.joint("rod_x").id]
+    rod_y = model.jnt_qposadr[model.joint("rod_y").id]
+    data.ctrl[:] = (data.qpos[rod_x], data.qpos[rod_y], 0.0, 0.0)
+    for _ in range(int(round(seconds / model.opt.timestep))):
+        mujoco.mj_step(model, data)

@@ -79,6 +79,88 @@ class PushSceneTest(unittest.TestCase):
         self.assertAlmostEqual(push_scene.wrap_angle(3 * math.pi / 2), -math.pi / 2)
 
 
+def compose(pose, change):
+    """pose (+) change: an object-frame SE(2) change applied at a world pose."""
+    x, y, th = pose
+    dx, dy, dth = change
+    c, s = math.cos(th), math.sin(th)
+    return x + c * dx - s * dy, y + s * dx + c * dy, push_scene.wrap_angle(th + dth)
+
+
+class PoseRelativePushTest(unittest.TestCase):
+    """push_from: the push in the box's frame at its current pose, without a reset."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.model, cls.data = push_scene.make_model()
+
+    def assertPoseNear(self, a, b, pos=1e-6, ang=1e-6):
+        self.assertLess(math.hypot(a[0] - b[0], a[1] - b[1]), pos, f"{a} vs {b}")
+        self.assertLess(abs(push_scene.wrap_angle(a[2] - b[2])), ang, f"{a} vs {b}")
+
+    def test_place_and_read_pose(self):
+        push_scene.place_box(self.model, self.data, -0.6, 0.3, 2.5)
+        self.assertPoseNear(push_scene.box_pose(self.model, self.data), (-0.6, 0.3, 2.5), 1e-12, 1e-12)
+
+    def test_from_the_origin_is_push(self):
+        want = push_scene.push(self.model, self.data, 0.25, 0.17, 0.09)
+        push_scene.place_box(self.model, self.data, 0.0, 0.0, 0.0)
+        self.assertEqual(push_scene.push_from(self.model, self.data, 0.25, 0.17, 0.09), want)
+
+    def test_from_any_pose_is_the_same_push_in_the_box_frame(self):
+        for face, side, dist in ((0.0, 0.3, 0.1), (0.25, 0.17, 0.09), (0.5, -0.35, 0.12), (0.75, 0.0, 0.06)):
+            change = push_scene.push(self.model, self.data, face, side, dist)
+            for pose in ((-0.6, -0.6, 1.0), (0.4, -0.5, -2.8), (0.1, 0.2, math.pi)):
+                push_scene.place_box(self.model, self.data, *pose)
+                got = push_scene.push_from(self.model, self.data, face, side, dist)
+                self.assertPoseNear(got, compose(pose, change), 1e-5, 1e-4)
+
+    def test_pushes_chain_without_reset(self):
+        # A second push starts from where the first left the box (settled, rod backed off):
+        # it is that push's change from the new pose, as the planner's Γ = x (+) f(u) assumes.
+        second = push_scene.push(self.model, self.data, 0.0, 0.0, 0.05)
+        push_scene.place_box(self.model, self.data, -0.6, -0.6, 1.0)
+        mid = push_scene.push_from(self.model, self.data, 0.25, 0.17, 0.09)
+        end = push_scene.push_from(self.model, self.data, 0.0, 0.0, 0.05)
+        self.assertPoseNear(end, compose(mid, second), 2e-4, 2e-3)
+        self.assertGreater(math.hypot(end[0] - mid[0], end[1] - mid[1]), 0.03)
+
+    def test_rest_leaves_the_box_where_it_is(self):
+        push_scene.place_box(self.model, self.data, 0.2, -0.4, 0.7)
+        pose = push_scene.push_from(self.model, self.data, 0.5, 0.2, 0.08)
+        push_scene.rest(self.model, self.data, 1.0)
+        self.assertPoseNear(push_scene.box_pose(self.model, self.data), pose, 1e-4, 1e-3)
+
+
+class PushBridgeTest(unittest.TestCase):
+    """push_bridge.py's plant and its clamping of a control (as pushing.rs clamps it)."""
+
+    def test_clamp_control(self):
+        import push_bridge
+
+        side, dist = [-0.4, 0.4], [0.0, 0.13]
+        self.assertEqual(push_bridge.clamp_control([0.26, 0.1, 0.05], side, dist), (0.25, 0.1, 0.05))
+        self.assertEqual(push_bridge.clamp_control([0.9, -0.7, 0.2], side, dist), (0.75, -0.4, 0.13))
+        self.assertEqual(push_bridge.clamp_control([-0.2, 0.5, -0.1], side, dist), (0.0, 0.4, 0.0))
+
+    def test_plant_pushes_from_the_start(self):
+        import push_bridge
+
+        scene = {"start": [-0.6, -0.6, 0.0], "control_duration": 1.0,
+                 "dynamics": {"side": [-0.4, 0.4], "distance": [0.0, 0.13]}}
+        plant = push_bridge.Plant(scene)
+        self.assertEqual(plant.state(), [-0.6, -0.6, 0.0])
+        model, data = push_scene.make_model()
+        change = push_scene.push(model, data, 0.5, 0.0, 0.1)
+        plant.apply([0.5, 0.0, 0.1], 1.0)
+        got = plant.state()
+        want = compose((-0.6, -0.6, 0.0), change)
+        self.assertLess(math.hypot(got[0] - want[0], got[1] - want[1]), 1e-6)
+        plant.hold(1.0)
+        plant.safe_hold()
+        self.assertLess(math.hypot(plant.state()[0] - got[0], plant.state()[1] - got[1]), 1e-4)
+
+
 class GeneratorTest(unittest.TestCase):
     def test_csv_round_trip(self):
         rows = [(0.0, -0.3999999999999, 0.1234567890123456, -0.1, 1e-17, math.pi),

@@ -5,13 +5,17 @@
 //!    trajectory is the MuJoCo plant's: it misses the kinematic arc by centimetres, where the
 //!    built-in plant of the same scenario lands within its millimetres of noise;
 //! 3. SIGKILL of the Python bridge mid-run ends the run as the built-in bridge's death does
-//!    (tests/tests/fault_table.rs): a clean stop, exit 4, naming the bridge.
+//!    (tests/tests/fault_table.rs): a clean stop, exit 4, naming the bridge;
+//! 4. a lockstep pushing run on the MuJoCo pushing bridge (services/mujoco/push_bridge.py,
+//!    tests/scenarios/push_mujoco.toml) reaches the goal, twice with the same trajectory, and
+//!    the plant is MuJoCo's box: each push misses the learned model's prediction by its fit
+//!    error (millimetres, milliradians), not by the built-in plant's Gaussian noise.
 //!
 //! Needs .venv (deploy/python-env.sh): without it these tests skip with the reason, or fail
 //! where CI=true.
 use aura_bus::iceoryx2::prelude::ZeroCopySend;
 use aura_bus::*;
-use aura_model::{Control, KinematicCar, State, System};
+use aura_model::{Control, KinematicCar, Scene, State, System, SystemSpec};
 use aura_tests::*;
 use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
@@ -265,4 +269,91 @@ fn the_python_bridge_killed_mid_run_stops_the_run_like_the_builtin() {
         assert!(!alive(*pid), "{m} ({pid}) still running");
     }
     assert!(shm_files(&run.prefix().expect("prefix")).is_empty(), "shared memory left");
+}
+
+/// The test-sized lockstep pushing scenario: on the MuJoCo pushing bridge (the script itself as
+/// the program, absolute, so its first line picks the .venv python) or on the built-in plant.
+fn push_scenario(mujoco: bool, dir: &Path) -> PathBuf {
+    let bridge = if mujoco {
+        format!("bridge = [\"{}\"]", mujoco_dir().join("push_bridge.py").display())
+    } else {
+        "bridge = \"builtin\"".to_string()
+    };
+    std::fs::create_dir_all(dir).expect("scenario dir");
+    let path = scenario("push_mujoco.toml", &[("bridge =", &bridge)], dir);
+    let mut f = std::fs::OpenOptions::new().append(true).open(&path).expect("scenario");
+    f.write_all(SUPERVISION.as_bytes()).expect("append");
+    path
+}
+
+/// (mean position miss, mean |angle miss|) over the cycles of a pushing run between the
+/// observed pose and Γ(x_k-1, u_k), the learned model's push from the previous observed pose.
+fn push_misses(run: &Run) -> (f64, f64) {
+    let scene = Scene::load(repo().join("config/scenes/push_table.toml")).expect("push_table scene");
+    let SystemSpec::Pushing(model) = &scene.system else { panic!("push_table is a pushing scene") };
+    let mut x = State::<3>::from_column_slice(&scene.start);
+    let (mut pos, mut ang, mut n) = (0.0, 0.0, 0.0);
+    // Columns: cycle, plan, source, fallbacks, x0..x2 (observed), nominal0..2, u0..u2.
+    for row in run.file("trajectory.csv").lines().skip(1) {
+        let f: Vec<f64> = row.split(',').map(|v| v.parse().expect("a number")).collect();
+        let want = model.propagate(&x, &Control::<3>::new(f[10], f[11], f[12]), scene.control_duration);
+        pos += ((f[4] - want[0]).powi(2) + (f[5] - want[1]).powi(2)).sqrt();
+        ang += aura_model::angle::wrap(f[6] - want[2]).abs();
+        n += 1.0;
+        x = State::<3>::new(f[4], f[5], f[6]);
+    }
+    assert!(n > 0.0, "no cycles in trajectory.csv");
+    (pos / n, ang / n)
+}
+
+#[test]
+fn a_lockstep_pushing_run_on_mujoco_reaches_the_goal_repeatably() {
+    if python().is_none() {
+        return;
+    }
+    let tmp = Scratch::new("python-push-bridge");
+    let path = push_scenario(true, &tmp.0.join("mujoco"));
+    let mut trajectories = Vec::new();
+    let mut error = 0.0;
+    let mut mujoco_miss = (0.0, 0.0);
+    for i in 0..2 {
+        let mut run = Run::start(&path, &tmp.0.join(format!("run{i}")));
+        let status = run.wait(Duration::from_secs(180));
+        assert_eq!(status.code(), Some(0), "run {i}: {}", run.stderr());
+        let summary = run.file("summary.json");
+        assert!(summary.contains("\"reached_goal\": true"), "{summary}");
+        assert_eq!(number(&summary, "refused_messages"), 0.0, "nobody refused a message: {summary}");
+        let bridge = run.processes().into_iter().find(|p| p.0 == "bridge").expect("a bridge in processes.csv");
+        assert!(bridge.2.ends_with("services/mujoco/push_bridge.py"), "{bridge:?}");
+        let log = run.file("logs/bridge.log");
+        assert!(log.contains("mujoco push bridge: MuJoCo 3.") && log.contains("exit=stopped"), "{log}");
+        error = number(&summary, "mean_tracking_error");
+        mujoco_miss = push_misses(&run);
+        for (m, pid, _, _) in run.processes() {
+            assert!(!alive(pid), "{m} ({pid}) still running");
+        }
+        assert!(shm_files(&run.prefix().expect("prefix")).is_empty(), "shared memory left");
+        trajectories.push(run.file("trajectory.csv"));
+    }
+    assert_eq!(trajectories[0], trajectories[1], "lockstep on MuJoCo is repeatable");
+
+    // The plant is not the learned model + noise: the built-in plant misses Γ(x_k-1, u_k) by
+    // its noise (σ 3 mm per axis, 0.05 rad), MuJoCo's box by the model's fit error only (held
+    // out: 0.00085), which is not zero either (the box is not the network).
+    let mut run = Run::start(&push_scenario(false, &tmp.0.join("builtin")), &tmp.0.join("run-builtin"));
+    assert_eq!(run.wait(Duration::from_secs(180)).code(), Some(0), "built-in: {}", run.stderr());
+    let builtin_miss = push_misses(&run);
+    let builtin_error = number(&run.file("summary.json"), "mean_tracking_error");
+    eprintln!(
+        "mean miss of the learned push (position m, angle rad): MuJoCo {:.5}, {:.5}; built-in {:.5}, {:.5}; \
+         mean tracking error: MuJoCo {error:.4}, built-in {builtin_error:.4}",
+        mujoco_miss.0, mujoco_miss.1, builtin_miss.0, builtin_miss.1
+    );
+    assert!(builtin_miss.0 > 0.002 && builtin_miss.1 > 0.02, "the built-in plant is Γ + noise: {builtin_miss:?}");
+    assert!(mujoco_miss.0 > 1e-5, "the MuJoCo box is not the learned model itself: {mujoco_miss:?}");
+    assert!(
+        mujoco_miss.0 < builtin_miss.0 / 2.0 && mujoco_miss.1 < builtin_miss.1 / 4.0,
+        "the MuJoCo box misses the learned push by its fit error, not by noise: {mujoco_miss:?} vs {builtin_miss:?}"
+    );
+    assert!((error - builtin_error).abs() > 1e-3, "tracking errors: MuJoCo {error}, built-in {builtin_error}");
 }
