@@ -22,9 +22,11 @@ mod error;
 mod loss;
 mod sampling;
 mod settings;
+mod system_loss;
 
 pub use batch::{Candidates, Child, RecoveryOptimiser, Until};
 pub use choose::{choose_control, edge_valid, Choice, ChoiceSource};
 pub use error::OptimiseError;
 pub use loss::{CarLoss, SquaredEuclidean, TerminalLoss};
 pub use settings::{AdamSettings, OptimiserSettings};
+pub use system_loss::SystemLoss;

@@ -19,7 +19,6 @@ pub mod decide;
 pub mod error;
 pub mod executor;
 pub mod inprocess;
-pub mod loss;
 pub mod mppi;
 pub mod node;
 pub mod optimiser;

@@ -4,14 +4,13 @@
 //! synchroniser never waits for work that cannot be done.
 use crate::convert::{from_bus, to_bus};
 use crate::error::{other, Result};
-use crate::loss::SceneLoss;
 use crate::node::Step;
 use crate::replanner::instant_of;
 use crate::scenario::{ClockMode, Scenario};
 use crate::service::{self, Ctx, Exit};
 use aura_bus::*;
 use aura_model::{Scene, System};
-use aura_optimise::{AdamSettings, Child, OptimiserSettings, RecoveryOptimiser, Until};
+use aura_optimise::{AdamSettings, Child, OptimiserSettings, RecoveryOptimiser, SystemLoss, Until};
 use std::sync::atomic::AtomicBool;
 
 /// Seeds of the optimiser's samples: one per cycle, independent of everything else.
@@ -27,14 +26,14 @@ pub fn run(ctx: Ctx) -> Result<Exit> {
 struct Job;
 
 /// The scene's loss, as its system declares it.
-pub fn scene_loss<const NX: usize, const NU: usize, S: System<NX, NU>>(system: &S, _scene: &Scene) -> SceneLoss {
-    SceneLoss::for_system(system)
+pub fn scene_loss<const NX: usize, const NU: usize, S: System<NX, NU>>(system: &S, _scene: &Scene) -> SystemLoss {
+    SystemLoss::for_system(system)
 }
 
 /// The optimiser's work without any bus: one target in, one candidate batch out.
 #[derive(Debug)]
 pub struct OptimiserCore<const NX: usize, const NU: usize, S: System<NX, NU>> {
-    optimiser: RecoveryOptimiser<NX, NU, S, SceneLoss>,
+    optimiser: RecoveryOptimiser<NX, NU, S, SystemLoss>,
     seed: u64,
     realtime: bool,
 }

@@ -21,10 +21,8 @@ mod trial;
 
 use crate::harness::SummaryRow;
 use crate::stats::{mean, std_dev};
-use aura_model::{Scene, System, SystemSpec};
-use aura_optimise::{
-    AdamSettings, CarLoss, OptimiseError, OptimiserSettings, RecoveryOptimiser, SquaredEuclidean, TerminalLoss,
-};
+use aura_model::{Scene, System, SystemVisitor};
+use aura_optimise::{AdamSettings, OptimiseError, OptimiserSettings, RecoveryOptimiser, SystemLoss, TerminalLoss};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::path::PathBuf;
@@ -161,29 +159,24 @@ pub fn run(config: &TrackingConfig, progress: &(dyn Fn() + Sync)) -> Result<Trac
             config.trials, config.steps
         )));
     }
-    match &config.scene.system {
-        SystemSpec::KinematicCar(car) => {
-            let loss = CarLoss { angle_weight: car.angle_weight };
-            run_with(car, loss, config, progress)
+    // The loss is the system's own (the optimiser's in a launched run).
+    struct Run<'a>(&'a TrackingConfig, &'a (dyn Fn() + Sync));
+    impl SystemVisitor for Run<'_> {
+        type Output = Result<TrackingSummary, TrackingError>;
+        fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, _: &Scene) -> Self::Output {
+            run_with(system, SystemLoss::for_system(system), self.0, self.1)
         }
-        SystemSpec::DoubleIntegrator(di) => run_with(di, SquaredEuclidean, config, progress),
-        SystemSpec::Pushing(p) => run_with(p, CarLoss { angle_weight: p.angle_weight }, config, progress),
     }
+    config.scene.visit(Run(config, progress))
 }
 
 /// The error-norm description written with the results.
-fn error_norm(system: &SystemSpec) -> String {
-    match system {
-        SystemSpec::KinematicCar(c) => format!(
-            "sqrt of the optimiser's loss: |dxy| + {}*|wrap(dtheta)| (scene metric, OMPL SE(2) distance)",
-            c.angle_weight
-        ),
-        SystemSpec::Pushing(p) => {
-            format!("sqrt of the optimiser's loss: |dxy| + {}*|wrap(dtheta)| (scene metric)", p.angle_weight)
+fn error_norm<const NX: usize, const NU: usize, S: System<NX, NU>>(system: &S) -> String {
+    match system.planar_angle_weight() {
+        Some(w) => {
+            format!("sqrt of the optimiser's loss: |dxy| + {w}*|wrap(dtheta)| (scene metric, OMPL SE(2) distance)")
         }
-        SystemSpec::DoubleIntegrator(_) => {
-            "sqrt of the optimiser's loss: Euclidean norm in R^6 (OMPL real-vector distance)".into()
-        }
+        None => format!("sqrt of the optimiser's loss: Euclidean norm in R^{NX} (OMPL real-vector distance)"),
     }
 }
 
@@ -232,13 +225,14 @@ where
         trials: config.trials,
         seed: config.seed,
     };
-    let summary = summarise(system.name(), scene, &trials, settings);
+    let summary = summarise(system.name(), &error_norm(system), scene, &trials, settings);
     output::write_all(&config.out_dir, system, &trials, &summary)?;
     Ok(summary)
 }
 
 fn summarise<const NX: usize, const NU: usize>(
     system: &str,
+    error_norm: &str,
     scene: &Scene,
     trials: &[Trial<NX, NU>],
     settings: TrackingSettings,
@@ -259,7 +253,7 @@ fn summarise<const NX: usize, const NU: usize>(
     TrackingSummary {
         system: system.into(),
         scene: scene.name.clone(),
-        error_norm: error_norm(&scene.system),
+        error_norm: error_norm.into(),
         aura_mean_error: mean(&aura),
         open_loop_mean_error: mean(&open),
         reduction_percent: 100.0 * (1.0 - mean(&aura) / mean(&open)),

@@ -1,4 +1,6 @@
 use super::*;
+use aura_model::SystemSpec;
+use aura_optimise::CarLoss;
 use std::path::Path;
 
 fn scene(name: &str) -> Scene {
@@ -72,8 +74,8 @@ fn references_are_valid_and_errors_start_from_an_exact_first_step() {
 }
 
 #[test]
-fn aura_reduces_the_tracking_error_of_both_systems() {
-    for file in ["car_two_routes.toml", "di_boxes.toml"] {
+fn aura_reduces_the_tracking_error_of_every_system() {
+    for file in ["car_two_routes.toml", "di_boxes.toml", "push_table.toml"] {
         let dir = tmp(&format!("{file}-reduce"));
         let mut cfg = TrackingConfig {
             trials: 12,
