@@ -20,12 +20,12 @@ fn check_replanner_split(cycles_csv: &str, cycles: usize) {
         }
         let n = |i: usize| f[i].parse::<u64>().unwrap_or_else(|_| panic!("column {} in {line}", header[i]));
         // A restart held (no plan found yet) is asked again from the same root and continues
-        // that search. The last target may follow a final approach (a control straight into
-        // the goal from just outside it), whose root is off the tree: planned afresh.
+        // that search. A target after a final approach (a control straight into the goal
+        // from just outside it) has its root off the tree: planned afresh; the noise may
+        // leave the robot outside the goal again, so that can happen before the last cycle.
         let expected: &[&str] = match f[c].parse::<usize>() {
             Ok(0) => &["restart", "continue"],
-            Ok(k) if k == cycles => &["reroot", "restart", "continue", "fresh"],
-            _ => &["reroot", "restart", "continue"],
+            _ => &["reroot", "restart", "continue", "fresh"],
         };
         assert!(expected.contains(&f[kind]), "cycle {}: replan `{}`", f[c], f[kind]);
         assert!(n(done) > 0 && n(search) > 0 && n(nodes) > 0, "{line}");
