@@ -19,9 +19,10 @@ pub struct HarnessArgs {
     /// resumes: finished trials are kept and not run again.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Wall seconds per plant second. Every budget is in plant seconds and scales alike;
-    /// times are reported in plant seconds.
-    #[arg(long, default_value_t = 0.1)]
+    /// Wall seconds per plant second (default: the shipped scenarios' own 4× clock, at which
+    /// results/ was measured). Every budget is in plant seconds and scales alike; times are
+    /// reported in plant seconds.
+    #[arg(long, default_value_t = 0.25)]
     pub time_scale: f64,
     /// The paper's sweep points and trial counts (hours on 2 cores).
     #[arg(long)]
