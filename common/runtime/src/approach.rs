@@ -1,7 +1,9 @@
 //! The final approach: when every plan is finished (rooted in the goal region) but the
 //! robot landed just outside it, a recovery control from the observed state straight
 //! towards the goal state, by the same batched descent the optimiser runs (one start
-//! state, two initial guesses: the plan's last control and standing still).
+//! state; initial guesses: the plan's last control, standing still, and a few controls
+//! sampled from the bounds, since a system's trust region may keep the descent near its
+//! guess: pushing moves its distance by at most 1 cm).
 //!
 //! Why not a restart plan: from a state this close to the goal, SST rarely finds any
 //! solution in a restart budget. Its root's witness covers the pruning radius, so the
@@ -12,8 +14,10 @@ use aura_optimise::{edge_valid, AdamSettings, Child, OptimiserSettings, Recovery
 use aura_model::System;
 use aura_planning::Problem;
 
-/// Adam steps of the approach's descent (two rows: microseconds).
+/// Adam steps of the approach's descent (a few rows: well under a millisecond).
 const STEPS: usize = 200;
+/// Sampled initial guesses besides the last control and standing still.
+const SAMPLED_GUESSES: usize = 8;
 
 /// A valid control from `observed` whose nominal end lies in the goal region, with that end.
 pub fn approach_goal<const NX: usize, const NU: usize, S, L>(
@@ -35,7 +39,14 @@ where
         control_duration: dt,
     };
     let optimiser = RecoveryOptimiser::new(problem.system.clone(), loss.clone(), settings).ok()?;
-    let guesses = [*last_control, Control::<NU>::zeros()].map(|control| Child { state: problem.goal, control });
+    // Seeded by the observed state, so that a run repeats (lockstep) whatever else happens.
+    let seed = observed.iter().fold(0u64, |h, v| h.rotate_left(7) ^ v.to_bits());
+    let mut rng = aura_model::rng::stream(seed, 0);
+    let guesses: Vec<Child<NX, NU>> = [*last_control, Control::<NU>::zeros()]
+        .into_iter()
+        .chain((0..SAMPLED_GUESSES).map(|_| problem.system.sample_control(&mut rng)))
+        .map(|control| Child { state: problem.goal, control: problem.system.clamp_control(&control) })
+        .collect();
     let candidates = optimiser.optimise_samples(vec![*observed], &guesses, None).ok()?;
     candidates
         .controls
