@@ -13,7 +13,8 @@ cargo build --release -p aura -p aura-supervisor -p aura-executor -p aura-replan
 mkdir -p "$out"
 # A number from summary.json (flat keys only; null when absent).
 field() { grep -o "\"$2\": [^,}]*" "$1" | head -1 | sed 's/.*: //; s/"//g'; }
-echo "seed,outcome,cycles,cost,first_plan_cost,cost_below_first_plan,mean_tracking_error,fallbacks,restart_plans,wall_time_s" > "$out/seeds.csv"
+commit="$(git -C "$here" rev-parse --short=12 HEAD)$(git -C "$here" diff --quiet HEAD -- . ':!results' || echo +dirty)"
+echo "seed,outcome,cycles,cost,first_plan_cost,cost_below_first_plan,mean_tracking_error,fallbacks,restart_plans,wall_time_s,commit" > "$out/seeds.csv"
 below=0
 for seed in $(seq 1 "$seeds"); do
     dir="$out/seed-$seed"
@@ -26,7 +27,7 @@ for seed in $(seq 1 "$seeds"); do
     cost=$(field "$s" cost); first=$(field "$s" first_plan_cost)
     better=$(awk -v a="$cost" -v b="$first" 'BEGIN { print (b != "null" && a + 0 < b + 0) ? "true" : "false" }')
     [ "$better" = true ] && below=$((below + 1))
-    echo "$seed,$(field "$s" outcome),$(field "$s" cycles),$cost,$first,$better,$(field "$s" mean_tracking_error),$(field "$s" fallbacks),$(field "$s" restart_plans),$(field "$s" wall_time_s)" >> "$out/seeds.csv"
+    echo "$seed,$(field "$s" outcome),$(field "$s" cycles),$cost,$first,$better,$(field "$s" mean_tracking_error),$(field "$s" fallbacks),$(field "$s" restart_plans),$(field "$s" wall_time_s),$commit" >> "$out/seeds.csv"
     # Keep the records, not the logs: the run is in seeds.csv and trajectory.csv.
     # The picture (half a megabyte: it draws the tree) only for the first seed.
     rm -rf "$dir/run/logs"
