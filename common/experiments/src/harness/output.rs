@@ -56,9 +56,19 @@ pub(super) fn write_all(
     Ok(())
 }
 
-/// The budgets of the first trial's scenario, as the runtime read them.
+/// The budgets of each base scenario, as the runtime read them in its first trial (the
+/// restart baseline's own threshold and one-Δt budget are in its cells, not here).
 fn settings_of(dir: &Path, trials: &[TrialRow]) -> serde_json::Value {
-    let Some(t) = trials.first() else { return serde_json::Value::Null };
+    let mut by_scenario = serde_json::Map::new();
+    for t in trials {
+        if !by_scenario.contains_key(&t.scenario) {
+            by_scenario.insert(t.scenario.clone(), scenario_settings(dir, t));
+        }
+    }
+    serde_json::Value::Object(by_scenario)
+}
+
+fn scenario_settings(dir: &Path, t: &TrialRow) -> serde_json::Value {
     let scenario = dir.join(&t.run_dir).join("scenario.toml");
     let Some(table) = std::fs::read_to_string(&scenario).ok().and_then(|s| s.parse::<toml::Table>().ok()) else {
         return serde_json::Value::Null;
@@ -68,7 +78,7 @@ fn settings_of(dir: &Path, trials: &[TrialRow]) -> serde_json::Value {
         "clock": table.get("clock").and_then(|v| v.as_str()),
         "replan_fraction_of_dt": get("replan", "fraction").and_then(|v| v.as_float()),
         "plans_published": get("replan", "plans").and_then(|v| v.as_integer()),
-        "restart_threshold": get("replan", "restart_threshold").and_then(|v| v.as_float()),
+        "aura_restart_threshold": get("replan", "restart_threshold").and_then(|v| v.as_float()),
         "aura_restart_plan_s": get("replan", "restart_seconds").and_then(|v| v.as_float()),
         "optimiser_samples_b": get("optimise", "samples").and_then(|v| v.as_integer()),
         "optimiser_steps_cap": get("optimise", "steps").and_then(|v| v.as_integer()),
