@@ -159,6 +159,22 @@ impl System<3, 3> for Pushing {
 
     const BATCHED: bool = true;
 
+    /// One network pass for the whole edge, then its fractions.
+    fn walk_edge(
+        &self,
+        x: &State<3>,
+        u: &Control<3>,
+        duration: f64,
+        steps: usize,
+        mut keep: impl FnMut(&State<3>) -> bool,
+    ) -> bool {
+        let f = self.push_changes(&[*u])[0];
+        (1..=steps).all(|k| {
+            let t = if k == steps { duration } else { duration * k as f64 / steps as f64 };
+            keep(&compose(x, &partial(&f, self.fraction(t))))
+        })
+    }
+
     /// One forward pass for the batch when it holds whole pushes.
     fn propagate_batch(&self, xs: &[State<3>], us: &[Control<3>], dt: f64, out: &mut [State<3>]) {
         let s = self.fraction(dt);
@@ -332,6 +348,29 @@ mod tests {
                 assert!((grads[k] - row).abs().max() < 1e-9, "dt {dt}: {} vs {row}", grads[k]);
             }
         }
+    }
+
+    #[test]
+    fn walking_an_edge_gives_the_propagated_states() {
+        let p = shipped();
+        let (x, u) = (State::<3>::new(0.2, -0.5, 1.0), Control::<3>::new(0.5, -0.2, 0.1));
+        let mut seen = Vec::new();
+        assert!(p.walk_edge(&x, &u, 1.0, 10, |s| {
+            seen.push(*s);
+            true
+        }));
+        assert_eq!(seen.len(), 10);
+        for (k, s) in seen.iter().enumerate() {
+            let t = if k == 9 { 1.0 } else { (k + 1) as f64 / 10.0 };
+            assert!(p.distance(s, &p.propagate(&x, &u, t)) < 1e-12, "step {k}");
+        }
+        // Stops at the first refusal.
+        let mut n = 0;
+        assert!(!p.walk_edge(&x, &u, 1.0, 10, |_| {
+            n += 1;
+            n < 3
+        }));
+        assert_eq!(n, 3);
     }
 
     #[test]

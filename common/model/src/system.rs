@@ -34,6 +34,24 @@ pub trait System<const NX: usize, const NU: usize>: Clone + Send + Sync + std::f
     /// ∂Γ/∂x at (x, u, dt).
     fn jacobian_x(&self, x: &State<NX>, u: &Control<NU>, dt: f64) -> Jacobian<NX, NX>;
 
+    /// Walks an edge for collision checks: the states at `duration · k / steps` for
+    /// k = 1..=steps (the last exactly at `duration`), in order, while `keep` returns true;
+    /// whether all were kept. A model that computes an edge once (a learned one: one network
+    /// pass, then its fractions) overrides it rather than paying for every step.
+    fn walk_edge(
+        &self,
+        x: &State<NX>,
+        u: &Control<NU>,
+        duration: f64,
+        steps: usize,
+        mut keep: impl FnMut(&State<NX>) -> bool,
+    ) -> bool {
+        (1..=steps).all(|k| {
+            let t = if k == steps { duration } else { duration * k as f64 / steps as f64 };
+            keep(&self.propagate(x, u, t))
+        })
+    }
+
     /// Whether [`System::propagate_batch`] and [`System::vjp_u_batch`] beat row-by-row calls
     /// (a learned model: one pass of matrix products). The optimiser then runs its steps in
     /// batched passes; otherwise row by row, where Γ and ∂Γ/∂u of one row share their work

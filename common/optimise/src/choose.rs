@@ -93,9 +93,8 @@ pub fn edge_valid<const NX: usize, const NU: usize, S: System<NX, NU>>(
     collision_step: f64,
 ) -> bool {
     let steps = (duration / collision_step - 1e-9).ceil().max(1.0) as usize;
-    (1..=steps).all(|k| {
-        let p = system.propagate(x, u, duration * k as f64 / steps as f64);
-        system.intrinsically_valid(&p) && world.position_valid(&system.position(&p))
+    system.walk_edge(x, u, duration, steps, |p| {
+        system.intrinsically_valid(p) && world.position_valid(&system.position(p))
     })
 }
 

@@ -55,14 +55,16 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Problem<NX, NU, S> {
     /// As [`Problem::propagate_valid`] for an edge of `duration` seconds.
     pub fn propagate_valid_for(&self, x: &State<NX>, u: &Control<NU>, duration: f64) -> Option<State<NX>> {
         let steps = (duration / self.collision_step - 1e-9).ceil().max(1.0) as usize;
-        for k in 1..steps {
-            let t = duration * k as f64 / steps as f64;
-            if !self.state_valid(&self.system.propagate(x, u, t)) {
-                return None;
-            }
+        let mut end = None;
+        let valid = self.system.walk_edge(x, u, duration, steps, |p| {
+            end = Some(*p);
+            self.state_valid(p)
+        });
+        if valid {
+            end
+        } else {
+            None
         }
-        let end = self.system.propagate(x, u, duration);
-        self.state_valid(&end).then_some(end)
     }
 
     /// Metric distance to the goal state.

@@ -221,14 +221,12 @@ pub fn run(c: &HarnessConfig, progress: &dyn Fn(Progress)) -> Result<HarnessSumm
         .collect();
     let total = cells.len() * c.trials;
     let resumed = total - todo.len();
-    let mut done = resumed;
-    for (cell, t) in &todo {
+    for (done, (cell, t)) in (resumed..).zip(&todo) {
         let id = cell.id();
         progress(Progress { done, total, resumed, cell: &id, last: None });
         let row = trial::run(c, cell, *t, c.seed + *t as u64)?;
         record::append(&csv, &row)?;
-        done += 1;
-        progress(Progress { done, total, resumed, cell: &id, last: Some(&row) });
+        progress(Progress { done: done + 1, total, resumed, cell: &id, last: Some(&row) });
     }
     let (rows, checks) = summarise_dir(&c.out, c.experiment)?;
     Ok(HarnessSummary { rows, checks, ran: todo.len(), resumed })

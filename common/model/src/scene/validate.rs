@@ -173,14 +173,15 @@ fn pushing_model(c: &Checker, raw: &mut RawScene) -> Result<Pushing, SceneError>
     }
     let mut p = Pushing::new(Arc::new(mlp), c.scale("control_duration", raw.control_duration)?);
     // The model was trained on side ±0.4 and distance 0–0.13 m: no extrapolation.
-    for (field, r, trained) in [("dynamics.side", d.side, p.side), ("dynamics.distance", d.distance, p.distance)] {
+    let within = |field: &str, r: Option<[f64; 2]>, trained: [f64; 2]| {
         let r = c.range(field, r)?;
         if r[0] < trained[0] || r[1] > trained[1] {
             return Err(c.err(field, format!("{r:?} leaves the range the model was trained on, {trained:?}")));
         }
-    }
-    p.side = c.range("dynamics.side", d.side)?;
-    p.distance = c.range("dynamics.distance", d.distance)?;
+        Ok(r)
+    };
+    p.side = within("dynamics.side", d.side, p.side)?;
+    p.distance = within("dynamics.distance", d.distance, p.distance)?;
     p.position_weight = c.scale("metric.position_weight", raw.metric.position_weight)?;
     p.angle_weight = c.weight("metric.angle_weight", raw.metric.angle_weight)?;
     raw.dynamics.model = Some(std::fs::canonicalize(&path).unwrap_or(path).display().to_string());
