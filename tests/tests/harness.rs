@@ -25,8 +25,7 @@ fn experiment(args: &[&str], out: &Path) -> String {
 }
 
 fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
-        .unwrap()
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap()
 }
 
 /// The data rows of trials.csv, as lines.
@@ -72,7 +71,18 @@ fn the_cost_experiment_resumes_without_redoing_trials_and_its_summary_is_the_csv
     let strategies: Vec<&str> = rows.iter().map(|r| r["strategy"].as_str().unwrap()).collect();
     assert_eq!(strategies, ["vanilla", "aura"]);
     for r in rows {
-        for key in ["system", "planner", "t_init_s", "dt_s", "trials", "successes", "median_cost", "median_wall_time_s", "ci95_wall_time_s", "mean_tracking_error"] {
+        for key in [
+            "system",
+            "planner",
+            "t_init_s",
+            "dt_s",
+            "trials",
+            "successes",
+            "median_cost",
+            "median_wall_time_s",
+            "ci95_wall_time_s",
+            "mean_tracking_error",
+        ] {
             assert!(r.get(key).is_some(), "row lacks {key}: {r}");
         }
         assert_eq!(r["system"], "kinematic_car");
@@ -122,7 +132,8 @@ fn the_wall_time_experiment_runs_every_strategy_once_on_paired_seeds() {
     assert_eq!(aura["strategy"], "aura");
     assert_eq!(aura["successes"], 1, "AURA reaches the goal on the easy scenario: {aura}");
     // A scenario of the restart baseline carries its threshold and a one-Δt budget.
-    let restart = std::fs::read_to_string(out.join("runs/car_two_routes-sst-restart-t5-dt1/trial-0/scenario.toml")).unwrap();
+    let restart =
+        std::fs::read_to_string(out.join("runs/car_two_routes-sst-restart-t5-dt1/trial-0/scenario.toml")).unwrap();
     let t: toml::Table = restart.parse().unwrap();
     assert_eq!(t["tracking_threshold"].as_float(), Some(0.02));
     assert_eq!(t["replan"]["restart_seconds"].as_float(), Some(1.0));

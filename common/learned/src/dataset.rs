@@ -51,7 +51,12 @@ impl Dataset {
             }
             let mut x = [0.0; 6];
             for (k, (s, name)) in v.iter().zip(HEADER.split(',')).enumerate() {
-                x[k] = s.trim().parse::<f64>().ok().filter(|f| f.is_finite()).ok_or_else(|| at(n, format!("field `{name}`: `{s}` is not a finite number")))?;
+                x[k] = s
+                    .trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|f| f.is_finite())
+                    .ok_or_else(|| at(n, format!("field `{name}`: `{s}` is not a finite number")))?;
             }
             let p = Push { face: x[0], side: x[1], distance: x[2], dx: x[3], dy: x[4], dtheta: x[5] };
             if !FACES.iter().any(|f| (f - p.face).abs() < 1e-9) {
@@ -62,7 +67,10 @@ impl Dataset {
                 return Err(at(n, format!("field `side`: {} is outside [{}, {}]", p.side, SIDE.0, SIDE.1)));
             }
             if p.distance < DISTANCE.0 - tol || p.distance > DISTANCE.1 + tol {
-                return Err(at(n, format!("field `distance`: {} is outside [{}, {}] m", p.distance, DISTANCE.0, DISTANCE.1)));
+                return Err(at(
+                    n,
+                    format!("field `distance`: {} is outside [{}, {}] m", p.distance, DISTANCE.0, DISTANCE.1),
+                ));
             }
             pushes.push(p);
         }

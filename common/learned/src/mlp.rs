@@ -151,7 +151,8 @@ impl Mlp {
         assert_eq!(x.nrows(), self.inputs(), "input rows");
         let mut a = x.clone();
         normalise(&mut a, &self.input);
-        let mut tape = Tape { inputs: Vec::with_capacity(self.layers.len()), pre: Vec::with_capacity(self.layers.len()) };
+        let mut tape =
+            Tape { inputs: Vec::with_capacity(self.layers.len()), pre: Vec::with_capacity(self.layers.len()) };
         let last = self.layers.len() - 1;
         for (i, l) in self.layers.iter().enumerate() {
             let mut z = &l.weight * &a;
@@ -201,7 +202,8 @@ impl Mlp {
     /// Writes the weight file (JSON).
     pub fn save(&self, path: &Path) -> Result<(), MlpError> {
         let text = serde_json::to_string_pretty(&MlpFile::from(self)).expect("a network always serialises") + "\n";
-        std::fs::write(path, text).map_err(|e| MlpError::File { path: path.display().to_string(), reason: e.to_string() })
+        std::fs::write(path, text)
+            .map_err(|e| MlpError::File { path: path.display().to_string(), reason: e.to_string() })
     }
 
     /// Reads and checks a weight file: the format tag, every layer's shape against its

@@ -163,7 +163,8 @@ impl Adam {
     fn step(&mut self, net: &mut Mlp, g: &Gradients) {
         self.t += 1;
         let (c1, c2) = (1.0 - Self::BETA1.powi(self.t), 1.0 - Self::BETA2.powi(self.t));
-        for (((layer, g), m), v) in net.layers.iter_mut().zip(&g.layers).zip(&mut self.m.layers).zip(&mut self.v.layers) {
+        for (((layer, g), m), v) in net.layers.iter_mut().zip(&g.layers).zip(&mut self.m.layers).zip(&mut self.v.layers)
+        {
             let pairs = [
                 (layer.weight.as_mut_slice(), g.weight.as_slice(), m.weight.as_mut_slice(), v.weight.as_mut_slice()),
                 (layer.bias.as_mut_slice(), g.bias.as_slice(), m.bias.as_mut_slice(), v.bias.as_mut_slice()),

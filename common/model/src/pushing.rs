@@ -35,7 +35,14 @@ impl Pushing {
     /// The paper's bounds (side ±0.4 of the face, distance 0–0.13 m) and metric (‖Δxy‖ +
     /// 0.5·|Δθ|), for a model of `push_duration` seconds per push.
     pub fn new(model: Arc<Mlp>, push_duration: f64) -> Self {
-        Pushing { model, push_duration, side: [-0.4, 0.4], distance: [0.0, 0.13], position_weight: 1.0, angle_weight: 0.5 }
+        Pushing {
+            model,
+            push_duration,
+            side: [-0.4, 0.4],
+            distance: [0.0, 0.13],
+            position_weight: 1.0,
+            angle_weight: 0.5,
+        }
     }
 
     /// f(u) for a batch of pushes: the object-frame changes (dx, dy, dθ).
@@ -220,7 +227,8 @@ impl System<3, 3> for Pushing {
 
     fn clamp_control(&self, u: &Control<3>) -> Control<3> {
         let c = u.sup(&self.control_lower()).inf(&self.control_upper());
-        let face = FACES.iter().copied().min_by(|a, b| (a - c[0]).abs().total_cmp(&(b - c[0]).abs())).expect("four faces");
+        let face =
+            FACES.iter().copied().min_by(|a, b| (a - c[0]).abs().total_cmp(&(b - c[0]).abs())).expect("four faces");
         Control::<3>::new(face, c[1], c[2])
     }
 
@@ -303,13 +311,18 @@ mod tests {
     fn the_control_jacobian_matches_finite_differences_in_side_and_distance() {
         let p = shipped();
         let x = State::<3>::new(0.1, -0.5, 0.7);
-        for u in [Control::<3>::new(0.25, 0.1, 0.08), Control::<3>::new(0.5, -0.3, 0.05), Control::<3>::new(0.0, 0.2, 0.12)] {
+        for u in
+            [Control::<3>::new(0.25, 0.1, 0.08), Control::<3>::new(0.5, -0.3, 0.05), Control::<3>::new(0.0, 0.2, 0.12)]
+        {
             for dt in [1.0, 0.4] {
                 let (an, fd) = (p.jacobian_u(&x, &u, dt), finite_difference_u(&p, &x, &u, dt));
                 for r in 0..3 {
                     assert_eq!(an[(r, 0)], 0.0, "the face's column is zero");
                     for c in 1..3 {
-                        assert!((an[(r, c)] - fd[(r, c)]).abs() < 1e-5 * (1.0 + fd[(r, c)].abs()), "{u:?} dt {dt} [{r},{c}]: {an} vs {fd}");
+                        assert!(
+                            (an[(r, c)] - fd[(r, c)]).abs() < 1e-5 * (1.0 + fd[(r, c)].abs()),
+                            "{u:?} dt {dt} [{r},{c}]: {an} vs {fd}"
+                        );
                     }
                 }
                 let (anx, fdx) = (p.jacobian_x(&x, &u, dt), finite_difference_x(&p, &x, &u, dt));

@@ -192,7 +192,8 @@ where
         let trust = sys.control_trust_region();
         let mut m = vec![Control::<NU>::zeros(); n];
         let mut v = vec![Control::<NU>::zeros(); n];
-        let (mut ends, mut g_end, mut g) = (vec![State::<NX>::zeros(); n], vec![State::<NX>::zeros(); n], vec![Control::<NU>::zeros(); n]);
+        let (mut ends, mut g_end, mut g) =
+            (vec![State::<NX>::zeros(); n], vec![State::<NX>::zeros(); n], vec![Control::<NU>::zeros(); n]);
         best_u.copy_from_slice(&u);
 
         let mut done = 0;

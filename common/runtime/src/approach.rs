@@ -9,9 +9,9 @@
 //! solution in a restart budget. Its root's witness covers the pruning radius, so the
 //! short edges that would reach the nearby goal are pruned (tried: 2 of 3 seeds unsolved in
 //! 0.5 s from 0.01 outside the car's goal), and each failed restart holds the robot.
+use aura_model::System;
 use aura_model::{Control, State};
 use aura_optimise::{edge_valid, AdamSettings, Child, OptimiserSettings, RecoveryOptimiser, TerminalLoss};
-use aura_model::System;
 use aura_planning::Problem;
 
 /// Adam steps of the approach's descent (a few rows: well under a millisecond).

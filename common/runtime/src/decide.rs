@@ -82,7 +82,8 @@ where
                 match approach_goal(problem, loss, &u, observed) {
                     Some((control, landing)) => Decision::Approach { control, landing },
                     None => Decision::Restart {
-                        reason: "the plan ended in the goal region, the robot is outside it, and no control reaches it".into(),
+                        reason: "the plan ended in the goal region, the robot is outside it, and no control reaches it"
+                            .into(),
                     },
                 }
             }

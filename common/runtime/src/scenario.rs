@@ -797,7 +797,10 @@ mod tests {
         let scene = test_sized("car_two_routes").parent().unwrap().join("../../config/scenes/car_two_routes.toml");
         let text = std::fs::read_to_string(test_sized("car_two_routes"))
             .unwrap()
-            .replace("scene = \"../../config/scenes/car_two_routes.toml\"", &format!("scene = {:?}", scene.display().to_string()))
+            .replace(
+                "scene = \"../../config/scenes/car_two_routes.toml\"",
+                &format!("scene = {:?}", scene.display().to_string()),
+            )
             .replace("bridge = \"builtin\"", "bridge = [\"./bridge.sh\", \"--flag\"]");
         let s = Scenario::from_toml(&text, &here.join("s.toml")).unwrap();
         let BridgeSpec::Command(argv) = &s.file.bridge else { panic!("a command bridge") };
@@ -810,7 +813,8 @@ mod tests {
 
     #[test]
     fn shipped_scenarios_fit_the_memory_budget() {
-        let files = ["car_two_routes", "di_boxes", "car_realtime_bench", "car_soak", "car_mujoco", "push_gaussian"].map(shipped);
+        let files = ["car_two_routes", "di_boxes", "car_realtime_bench", "car_soak", "car_mujoco", "push_gaussian"]
+            .map(shipped);
         for path in files.into_iter().chain(["car_two_routes", "di_boxes", "push_gaussian"].map(test_sized)) {
             let s = Scenario::load(&path).unwrap();
             let name = path.display();

@@ -32,7 +32,13 @@ pub fn run(a: PushingBenchArgs) -> Result<ExitCode> {
     let system = Pushing::new(Arc::new(mlp), 1.0);
     let mut rng = aura_model::rng::stream(1, 0);
     let us: Vec<Control<3>> = (0..a.samples)
-        .map(|_| Control::<3>::new([0.0, 0.25, 0.5, 0.75][rng.random_range(0..4)], rng.random_range(-0.4..0.4), rng.random_range(0.0..0.13)))
+        .map(|_| {
+            Control::<3>::new(
+                [0.0, 0.25, 0.5, 0.75][rng.random_range(0..4)],
+                rng.random_range(-0.4..0.4),
+                rng.random_range(0.0..0.13),
+            )
+        })
         .collect();
     let upstream = vec![[1.0, -0.5, 0.25]; a.samples];
     let mut checksum = 0.0;
@@ -48,7 +54,10 @@ pub fn run(a: PushingBenchArgs) -> Result<ExitCode> {
             checksum += system.push_jacobians(&us)[0].1[(0, 1)];
         }
     });
-    for (what, t) in [("f(u) and the loss gradient (one backward pass)", vjp), ("f(u) and the full ∂f/∂u (three backward passes)", full)] {
+    for (what, t) in [
+        ("f(u) and the loss gradient (one backward pass)", vjp),
+        ("f(u) and the full ∂f/∂u (three backward passes)", full),
+    ] {
         println!(
             "pushing model, b = {} × {} steps, {what}: {:.3} s (median of {}; min {:.3}, max {:.3}), {:.2} µs per sample-step; one 1 s interval: {}",
             a.samples,

@@ -84,7 +84,11 @@ pub fn cells(c: &HarnessConfig) -> Result<Vec<Cell>, HarnessError> {
         Experiment::Cost => {
             for s in &systems {
                 let sweep = c.t_init.clone().unwrap_or_else(|| {
-                    if c.paper { s.t_init_sweep_paper.to_vec() } else { s.t_init_sweep.to_vec() }
+                    if c.paper {
+                        s.t_init_sweep_paper.to_vec()
+                    } else {
+                        s.t_init_sweep.to_vec()
+                    }
                 });
                 for p in &planners {
                     for &t in &sweep {
@@ -111,10 +115,13 @@ pub fn cells(c: &HarnessConfig) -> Result<Vec<Cell>, HarnessError> {
         Experiment::Hyperparameters => {
             let car = &SYSTEMS[0];
             let t_inits = c.t_init.clone().unwrap_or_else(|| {
-                if c.paper { HYPER_T_INIT_PAPER.to_vec() } else { HYPER_T_INIT.to_vec() }
+                if c.paper {
+                    HYPER_T_INIT_PAPER.to_vec()
+                } else {
+                    HYPER_T_INIT.to_vec()
+                }
             });
-            let dts =
-                c.dt.clone().unwrap_or_else(|| if c.paper { HYPER_DT_PAPER.to_vec() } else { HYPER_DT.to_vec() });
+            let dts = c.dt.clone().unwrap_or_else(|| if c.paper { HYPER_DT_PAPER.to_vec() } else { HYPER_DT.to_vec() });
             for &t in &t_inits {
                 for &dt in &dts {
                     out.push(cell(car, "ao-rrt", "aura", t, dt, 1.0));

@@ -98,7 +98,13 @@ fn ci(x: Option<(Option<f64>, Option<f64>)>) -> String {
     }
 }
 
-fn markdown(e: Experiment, trials: &[TrialRow], rows: &[SummaryRow], checks: &[Check], settings: &serde_json::Value) -> String {
+fn markdown(
+    e: Experiment,
+    trials: &[TrialRow],
+    rows: &[SummaryRow],
+    checks: &[Check],
+    settings: &serde_json::Value,
+) -> String {
     let mut s = format!("# Experiment `{}`\n\n", e.name());
     let ts = trials.first().map_or(f64::NAN, |t| t.time_scale);
     let _ = writeln!(
@@ -159,18 +165,19 @@ fn unique<T: PartialEq + Clone>(v: impl Iterator<Item = T>) -> Vec<T> {
 fn cost_pictures(rows: &[SummaryRow]) -> Vec<(String, String)> {
     let mut out = Vec::new();
     for system in unique(rows.iter().map(|r| r.system.clone())) {
-        let mut chart = LineChart::new(
-            format!("{system}: executed cost vs T_init (median, 95% CI)"),
-            "T_init (s)",
-            "path length",
-        );
+        let mut chart =
+            LineChart::new(format!("{system}: executed cost vs T_init (median, 95% CI)"), "T_init (s)", "path length");
         chart.y_from_zero = false;
-        for (i, planner) in unique(rows.iter().filter(|r| r.system == system).map(|r| r.planner.clone())).iter().enumerate() {
+        for (i, planner) in
+            unique(rows.iter().filter(|r| r.system == system).map(|r| r.planner.clone())).iter().enumerate()
+        {
             let color = PALETTE[i % PALETTE.len()];
             for strategy in ["aura", "vanilla"] {
                 let pts: Vec<&SummaryRow> = rows
                     .iter()
-                    .filter(|r| r.system == system && &r.planner == planner && r.strategy == strategy && r.median_cost.is_some())
+                    .filter(|r| {
+                        r.system == system && &r.planner == planner && r.strategy == strategy && r.median_cost.is_some()
+                    })
                     .collect();
                 let series = Series::new(
                     format!("{planner} {}", if strategy == "aura" { "AURA" } else { "vanilla" }),
@@ -195,9 +202,7 @@ fn wall_time_picture(rows: &[SummaryRow]) -> String {
         let values = groups.iter().map(|g| pick(g).and_then(|r| r.median_wall_time_s)).collect();
         let intervals = groups
             .iter()
-            .map(|g| {
-                pick(g).and_then(|r| r.ci95_wall_time_s).and_then(|(l, h)| Some((l?, h.unwrap_or(f64::INFINITY))))
-            })
+            .map(|g| pick(g).and_then(|r| r.ci95_wall_time_s).and_then(|(l, h)| Some((l?, h.unwrap_or(f64::INFINITY)))))
             .collect();
         chart = chart.with_bars(Bars::new(strategy, values).with_intervals(intervals));
     }

@@ -58,7 +58,8 @@ impl TrialRow {
     ) -> TrialRow {
         let num = |k: &str| s.get(k).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
         let count = |k: &str| s.get(k).and_then(|v| v.as_u64()).unwrap_or(0);
-        let (offline_s, execution_s, blocking_replan_s) = (num("offline_s"), num("execution_s"), num("blocking_replan_s"));
+        let (offline_s, execution_s, blocking_replan_s) =
+            (num("offline_s"), num("execution_s"), num("blocking_replan_s"));
         TrialRow {
             experiment: c.experiment.name().into(),
             cell: cell.id(),
@@ -141,7 +142,9 @@ impl TrialRow {
                 s => s.parse().map_err(|_| format!("field {i}: `{s}` is not a number")),
             }
         };
-        let int = |i: usize| -> Result<u64, String> { f[i].parse().map_err(|_| format!("field {i}: `{}` is not a count", f[i])) };
+        let int = |i: usize| -> Result<u64, String> {
+            f[i].parse().map_err(|_| format!("field {i}: `{}` is not a count", f[i]))
+        };
         Ok(TrialRow {
             experiment: f[0].clone(),
             cell: f[1].clone(),

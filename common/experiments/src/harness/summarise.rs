@@ -58,8 +58,7 @@ pub fn rows(trials: &[TrialRow]) -> Vec<SummaryRow> {
     for g in by_cell(trials) {
         let ok: Vec<&TrialRow> = g.iter().copied().filter(|r| r.reached_goal).collect();
         let costs: Vec<f64> = ok.iter().map(|r| r.cost).filter(|c| c.is_finite()).collect();
-        let times: Vec<f64> =
-            g.iter().map(|r| if r.reached_goal { r.task_time_s } else { f64::INFINITY }).collect();
+        let times: Vec<f64> = g.iter().map(|r| if r.reached_goal { r.task_time_s } else { f64::INFINITY }).collect();
         let tracking: Vec<f64> = ok.iter().map(|r| r.mean_tracking_error).filter(|e| e.is_finite()).collect();
         let r0 = g[0];
         let base = SummaryRow {
@@ -277,7 +276,8 @@ mod tests {
 
     #[test]
     fn cost_rows_pair_aura_with_the_vanilla_first_solution() {
-        let mut trials: Vec<TrialRow> = (0..3).map(|i| sample_row("c", "aura", i, 10.0 + i as f64, 30.0, true)).collect();
+        let mut trials: Vec<TrialRow> =
+            (0..3).map(|i| sample_row("c", "aura", i, 10.0 + i as f64, 30.0, true)).collect();
         for t in &mut trials {
             t.experiment = "cost".into();
         }

@@ -14,8 +14,7 @@ const MAX_TASK_S: f64 = 300.0;
 /// The scenario of one trial: the base file with the cell's settings, realtime at the
 /// harness's time scale. Paths become absolute, so the file works from the trial's folder.
 pub fn scenario_text(base: &Path, cell: &Cell, seed: u64, time_scale: f64) -> Result<String, HarnessError> {
-    let text =
-        std::fs::read_to_string(base).map_err(|e| HarnessError::Io { path: base.to_path_buf(), source: e })?;
+    let text = std::fs::read_to_string(base).map_err(|e| HarnessError::Io { path: base.to_path_buf(), source: e })?;
     let mut t: toml::Table = text
         .parse()
         .map_err(|e: toml::de::Error| HarnessError::Config(format!("{}: {}", base.display(), e.message())))?;
@@ -97,7 +96,13 @@ pub fn run(c: &HarnessConfig, cell: &Cell, trial: usize, seed: u64) -> Result<Tr
     match code {
         // goal reached, not reached, a service failed, a bridge fault: all outcomes of a trial.
         0 | 3 | 4 | 5 => {}
-        2 => return Err(HarnessError::Config(format!("bad scenario {} (see {})", scenario.display(), log_path.display()))),
+        2 => {
+            return Err(HarnessError::Config(format!(
+                "bad scenario {} (see {})",
+                scenario.display(),
+                log_path.display()
+            )))
+        }
         130 | -1 => return Err(HarnessError::Interrupted),
         _ => {
             return Err(HarnessError::Trial(format!(
@@ -108,10 +113,10 @@ pub fn run(c: &HarnessConfig, cell: &Cell, trial: usize, seed: u64) -> Result<Tr
         }
     }
     let summary_path = run_dir.join("summary.json");
-    let summary: serde_json::Value = std::fs::read_to_string(&summary_path)
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok())
-        .ok_or_else(|| HarnessError::Trial(format!("no readable {} (see {})", summary_path.display(), log_path.display())))?;
+    let summary: serde_json::Value =
+        std::fs::read_to_string(&summary_path).ok().and_then(|t| serde_json::from_str(&t).ok()).ok_or_else(|| {
+            HarnessError::Trial(format!("no readable {} (see {})", summary_path.display(), log_path.display()))
+        })?;
     let rel = dir.strip_prefix(&c.out).unwrap_or(&dir).join("run");
     Ok(TrialRow::from_summary(c, cell, trial, seed, code, &summary, &rel))
 }

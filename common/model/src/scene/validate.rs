@@ -169,7 +169,10 @@ fn pushing_model(c: &Checker, raw: &mut RawScene) -> Result<Pushing, SceneError>
     let path = c.file.parent().unwrap_or(Path::new(".")).join(rel);
     let mlp = Mlp::load(&path).map_err(|e| c.err("dynamics.model", e.to_string()))?;
     if (mlp.inputs(), mlp.outputs()) != (3, 3) {
-        return Err(c.err("dynamics.model", format!("a pushing model maps 3 inputs to 3 outputs, this one {} to {}", mlp.inputs(), mlp.outputs())));
+        return Err(c.err(
+            "dynamics.model",
+            format!("a pushing model maps 3 inputs to 3 outputs, this one {} to {}", mlp.inputs(), mlp.outputs()),
+        ));
     }
     let mut p = Pushing::new(Arc::new(mlp), c.scale("control_duration", raw.control_duration)?);
     // The model was trained on side ±0.4 and distance 0–0.13 m: no extrapolation.
@@ -191,7 +194,11 @@ fn pushing_model(c: &Checker, raw: &mut RawScene) -> Result<Pushing, SceneError>
 pub(crate) fn validate(mut raw: RawScene, file: &Path) -> Result<Scene, SceneError> {
     let c = Checker { file };
     if raw.system != "pushing" {
-        for (field, v) in [("dynamics.model", raw.dynamics.model.is_some()), ("dynamics.side", raw.dynamics.side.is_some()), ("dynamics.distance", raw.dynamics.distance.is_some())] {
+        for (field, v) in [
+            ("dynamics.model", raw.dynamics.model.is_some()),
+            ("dynamics.side", raw.dynamics.side.is_some()),
+            ("dynamics.distance", raw.dynamics.distance.is_some()),
+        ] {
             c.foreign(field, &v.then_some(()), &raw.system, "pushing")?;
         }
     }

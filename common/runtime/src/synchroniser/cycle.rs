@@ -497,7 +497,8 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
             Decision::Approach { control, landing } => {
                 tracing::info!(cycle = c.k, "final approach: every plan ends in the goal, the robot is just outside");
                 let dist = self.problem.system.distance(&x, &landing);
-                let approach = Plan { states: vec![x, landing], controls: vec![control], cost: dist, next_children: vec![] };
+                let approach =
+                    Plan { states: vec![x, landing], controls: vec![control], cost: dist, next_children: vec![] };
                 self.follow(&c, approach, 0, Source::Optimised, 0)
             }
             Decision::Restart { reason } => {
