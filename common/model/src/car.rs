@@ -1,8 +1,10 @@
 //! The kinematic car (bicycle model) with a closed-form arc.
 use crate::angle;
 use crate::planar;
+use crate::scene::{Checker, NoiseReach, NoiseSpec, SceneError, SceneModel, Sections};
 use crate::system::{Control, IndexPoint, Jacobian, State, System, INDEX_DIMS};
 use rand::Rng;
+use serde::{Deserialize, Serialize};
 
 /// Bicycle model: state (x, y, θ), control (v, δ), ω = v·tan δ / L.
 ///
@@ -30,9 +32,69 @@ impl KinematicCar {
     }
 }
 
+/// `[dynamics]` of a car scene.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CarDynamics {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wheelbase: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub speed: Option<[f64; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub steering: Option<[f64; 2]>,
+}
+
+/// `[metric]`: position weight and heading weight of the SE(2) distance.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanarMetric {
+    pub position_weight: f64,
+    pub angle_weight: Option<f64>,
+}
+
+/// `[noise]` of a planar pose (car, pushed object): σ of x and y, and of θ.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanarNoise {
+    pub position_sigma: Option<f64>,
+    pub angle_sigma: Option<f64>,
+}
+
+impl PlanarNoise {
+    pub(crate) fn spec(&self, c: &Checker) -> Result<NoiseSpec, SceneError> {
+        let p = c.sigma("noise.position_sigma", self.position_sigma)?;
+        let a = c.sigma("noise.angle_sigma", self.angle_sigma)?;
+        Ok(NoiseSpec { sigma: vec![p, p, a], reach: NoiseReach::Position(p), field: "noise.position_sigma" })
+    }
+}
+
+impl SceneModel for KinematicCar {
+    const NAME: &'static str = "kinematic_car";
+    const OPTION: &'static str = "car";
+    const EXAMPLE_SCENE: &'static str = "config/scenes/car_two_routes.toml";
+    type Dynamics = CarDynamics;
+    type Metric = PlanarMetric;
+    type Noise = PlanarNoise;
+
+    fn from_sections(c: &Checker, s: &mut Sections<Self>, _dt: f64) -> Result<(Self, NoiseSpec), SceneError> {
+        let d = &s.dynamics;
+        let car = KinematicCar {
+            wheelbase: c.scale("dynamics.wheelbase", d.wheelbase.ok_or_else(|| c.err("dynamics.wheelbase", "missing"))?)?,
+            speed: c.range("dynamics.speed", d.speed)?,
+            steering: c.range("dynamics.steering", d.steering)?,
+            position_weight: c.scale("metric.position_weight", s.metric.position_weight)?,
+            angle_weight: c.weight("metric.angle_weight", s.metric.angle_weight)?,
+        };
+        if car.steering.iter().any(|d| d.abs() >= std::f64::consts::FRAC_PI_2) {
+            return Err(c.err("dynamics.steering", "steering angles must lie strictly within ±π/2"));
+        }
+        Ok((car, s.noise.spec(c)?))
+    }
+}
+
 impl System<3, 2> for KinematicCar {
     fn name(&self) -> &'static str {
-        "kinematic_car"
+        <Self as SceneModel>::NAME
     }
 
     fn propagate(&self, x: &State<3>, u: &Control<2>, dt: f64) -> State<3> {

@@ -1,6 +1,8 @@
 //! The 6-D double integrator: p, v ∈ R³, control a ∈ R³, exact update.
+use crate::scene::{Checker, NoiseReach, NoiseSpec, SceneError, SceneModel, Sections};
 use crate::system::{Control, IndexPoint, Jacobian, State, System, INDEX_DIMS};
 use rand::Rng;
+use serde::{Deserialize, Serialize};
 
 /// p' = p + v·t + ½·a·t², v' = v + a·t. Velocity bounds are a validity condition, checked
 /// along every edge, not a saturation.
@@ -12,9 +14,59 @@ pub struct DoubleIntegrator {
     pub velocity_weight: f64,
 }
 
+/// `[dynamics]` of a double-integrator scene: velocity and acceleration bounds per axis.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DiDynamics {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub velocity: Option<[f64; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub acceleration: Option<[f64; 2]>,
+}
+
+/// `[metric]`: position weight and velocity weight of the sum of norms.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DiMetric {
+    pub position_weight: f64,
+    pub velocity_weight: Option<f64>,
+}
+
+/// `[noise]`: σ of each velocity component (the position follows through Δt).
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DiNoise {
+    pub velocity_sigma: Option<f64>,
+}
+
+impl SceneModel for DoubleIntegrator {
+    const NAME: &'static str = "double_integrator";
+    const OPTION: &'static str = "double-integrator";
+    const EXAMPLE_SCENE: &'static str = "config/scenes/di_boxes.toml";
+    type Dynamics = DiDynamics;
+    type Metric = DiMetric;
+    type Noise = DiNoise;
+
+    fn from_sections(c: &Checker, s: &mut Sections<Self>, _dt: f64) -> Result<(Self, NoiseSpec), SceneError> {
+        let di = DoubleIntegrator {
+            velocity: c.range("dynamics.velocity", s.dynamics.velocity)?,
+            acceleration: c.range("dynamics.acceleration", s.dynamics.acceleration)?,
+            position_weight: c.scale("metric.position_weight", s.metric.position_weight)?,
+            velocity_weight: c.weight("metric.velocity_weight", s.metric.velocity_weight)?,
+        };
+        let v = c.sigma("noise.velocity_sigma", s.noise.velocity_sigma)?;
+        let noise = NoiseSpec {
+            sigma: vec![0.0, 0.0, 0.0, v, v, v],
+            reach: NoiseReach::Velocity(v),
+            field: "noise.velocity_sigma",
+        };
+        Ok((di, noise))
+    }
+}
+
 impl System<6, 3> for DoubleIntegrator {
     fn name(&self) -> &'static str {
-        "double_integrator"
+        <Self as SceneModel>::NAME
     }
 
     #[inline]

@@ -3,7 +3,8 @@
 //! obstacles, start, goal) and how a motion is checked for validity.
 //!
 //! Planners, the recovery optimiser and the runtime services are generic over
-//! [`System`], so a new robot is one new implementation of that trait.
+//! [`System`], so a new robot is one new file implementing that trait and
+//! [`scene::SceneModel`], and one line in [`registry`].
 
 pub mod angle;
 pub mod car;
@@ -11,6 +12,7 @@ pub mod collision;
 pub mod double_integrator;
 pub mod planar;
 pub mod pushing;
+pub mod registry;
 pub mod rng;
 pub mod scene;
 pub mod system;
@@ -19,5 +21,6 @@ pub use car::KinematicCar;
 pub use collision::{CollisionWorld, Obstacle};
 pub use double_integrator::DoubleIntegrator;
 pub use pushing::Pushing;
-pub use scene::{Scene, SceneError, SstParams, SystemSpec, SystemVisitor};
+pub use registry::{SpecVisitor, SystemInfo, SystemSpec, SYSTEMS};
+pub use scene::{Scene, SceneError, SstParams, SystemVisitor};
 pub use system::{Control, Jacobian, State, System};

@@ -10,11 +10,15 @@
 //! from those four values, snapped to the nearest by `clamp_control`, and its column of
 //! ∂Γ/∂u is zero, so that gradient descent moves the side and the distance only.
 use crate::angle;
+use crate::car::{PlanarMetric, PlanarNoise};
 use crate::planar;
+use crate::scene::{Checker, NoiseSpec, SceneError, SceneModel, Sections};
 use crate::system::{Control, IndexPoint, Jacobian, State, System, INDEX_DIMS};
 use aura_learned::Mlp;
 use nalgebra::{DMatrix, Matrix2, Vector2};
 use rand::Rng;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
 use std::sync::Arc;
 
 /// The push faces.
@@ -127,9 +131,62 @@ fn compose(x: &State<3>, g: &[f64; 3]) -> State<3> {
     State::<3>::new(x[0] + c * g[0] - s * g[1], x[1] + s * g[0] + c * g[1], angle::wrap(x[2] + g[2]))
 }
 
+/// `[dynamics]` of a pushing scene.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PushDynamics {
+    /// The learned model's weight file, relative to the scene file (absolute in a resolved
+    /// scene, so that a copy written elsewhere still finds it).
+    pub model: Option<String>,
+    /// The contact offset along the face, as a fraction of its length.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub side: Option<[f64; 2]>,
+    /// The pusher's travel per push, metres.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub distance: Option<[f64; 2]>,
+}
+
+impl SceneModel for Pushing {
+    const NAME: &'static str = "pushing";
+    const OPTION: &'static str = "pushing";
+    const EXAMPLE_SCENE: &'static str = "config/scenes/push_table.toml";
+    type Dynamics = PushDynamics;
+    type Metric = PlanarMetric;
+    type Noise = PlanarNoise;
+
+    /// Loads the model, and keeps the control ranges within those it was trained on.
+    fn from_sections(c: &Checker, s: &mut Sections<Self>, dt: f64) -> Result<(Self, NoiseSpec), SceneError> {
+        let d = &mut s.dynamics;
+        let rel = d.model.as_deref().ok_or_else(|| c.err("dynamics.model", "missing (the learned model's weight file)"))?;
+        let path = c.file().parent().unwrap_or(Path::new(".")).join(rel);
+        let mlp = Mlp::load(&path).map_err(|e| c.err("dynamics.model", e.to_string()))?;
+        if (mlp.inputs(), mlp.outputs()) != (3, 3) {
+            return Err(c.err(
+                "dynamics.model",
+                format!("a pushing model maps 3 inputs to 3 outputs, this one {} to {}", mlp.inputs(), mlp.outputs()),
+            ));
+        }
+        let mut p = Pushing::new(Arc::new(mlp), dt);
+        // The model was trained on side ±0.4 and distance 0–0.13 m: no extrapolation.
+        let within = |field: &str, r: Option<[f64; 2]>, trained: [f64; 2]| {
+            let r = c.range(field, r)?;
+            if r[0] < trained[0] || r[1] > trained[1] {
+                return Err(c.err(field, format!("{r:?} leaves the range the model was trained on, {trained:?}")));
+            }
+            Ok(r)
+        };
+        p.side = within("dynamics.side", d.side, p.side)?;
+        p.distance = within("dynamics.distance", d.distance, p.distance)?;
+        p.position_weight = c.scale("metric.position_weight", s.metric.position_weight)?;
+        p.angle_weight = c.weight("metric.angle_weight", s.metric.angle_weight)?;
+        d.model = Some(std::fs::canonicalize(&path).unwrap_or(path).display().to_string());
+        Ok((p, s.noise.spec(c)?))
+    }
+}
+
 impl System<3, 3> for Pushing {
     fn name(&self) -> &'static str {
-        "pushing"
+        <Self as SceneModel>::NAME
     }
 
     fn propagate(&self, x: &State<3>, u: &Control<3>, dt: f64) -> State<3> {

@@ -1,7 +1,7 @@
 //! Wall time of one MPPI call at the reference settings on the shipped scenes, 1 and 2
 //! rayon threads, and (with `--closed-loop`) a noise-free closed loop from each scene's
 //! start: `cargo run --release -p aura-mppi --example per_call [-- --closed-loop]`.
-use aura_model::{Scene, State, System, SystemSpec};
+use aura_model::{Scene, State, System, SystemVisitor};
 use aura_mppi::{Mppi, MppiSettings};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -15,6 +15,17 @@ fn quantile_ms(v: &[Duration], q: f64) -> f64 {
     let mut v = v.to_vec();
     v.sort();
     v[((v.len() - 1) as f64 * q).round() as usize].as_secs_f64() * 1e3
+}
+
+struct Measure {
+    closed_loop: bool,
+}
+
+impl SystemVisitor for Measure {
+    type Output = ();
+    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) {
+        measure(system, scene, self.closed_loop)
+    }
 }
 
 fn measure<const NX: usize, const NU: usize, S: System<NX, NU>>(system: &S, scene: &Scene, closed_loop: bool) {
@@ -74,12 +85,8 @@ fn main() {
         println!("load average {}", load.trim());
     }
     let closed_loop = std::env::args().any(|a| a == "--closed-loop");
-    for name in ["car_two_routes", "di_boxes"] {
+    for name in ["car_two_routes", "di_boxes", "push_table"] {
         let s = scene(name);
-        match &s.system {
-            SystemSpec::KinematicCar(c) => measure(c, &s, closed_loop),
-            SystemSpec::DoubleIntegrator(d) => measure(d, &s, closed_loop),
-            SystemSpec::Pushing(_) => unreachable!("only the car and double-integrator scenes are measured"),
-        }
+        s.visit(Measure { closed_loop });
     }
 }

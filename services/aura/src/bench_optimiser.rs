@@ -1,8 +1,9 @@
-//! `aura bench optimiser`: the recovery optimiser's wall time for the car (c = 1, 25 Adam
-//! steps) against b, on 1 and 2 threads (separate rayon pools), median of repetitions.
+//! `aura bench optimiser`: the recovery optimiser's wall time for the system of a scene
+//! (the car's by default; c = 1, 25 Adam steps) against b, on 1 and 2 threads (separate
+//! rayon pools), median of repetitions.
 use anyhow::{bail, Context, Result};
-use aura_model::{Control, State, System, SystemSpec};
-use aura_optimise::{AdamSettings, CarLoss, Child, OptimiserSettings, RecoveryOptimiser};
+use aura_model::{Scene, State, System, SystemVisitor};
+use aura_optimise::{AdamSettings, Child, OptimiserSettings, RecoveryOptimiser, SystemLoss};
 use aura_plot::{LineChart, Series};
 use clap::Args;
 use std::fmt::Write;
@@ -27,7 +28,8 @@ pub struct OptimiserBenchArgs {
     /// Adam steps per row.
     #[arg(long, default_value_t = 25)]
     pub iterations: usize,
-    /// Car scene giving the model parameters and the sampling σ (its noise σ).
+    /// Scene giving the system, its parameters and the sampling σ (its noise σ); any
+    /// registered system.
     #[arg(long)]
     pub scene: Option<PathBuf>,
 }
@@ -40,58 +42,17 @@ pub fn run(a: OptimiserBenchArgs) -> Result<ExitCode> {
         bail!("need at least one repetition, one b and thread counts >= 1");
     }
     let scene = crate::experiment::resolve_scene(a.scene.as_deref(), "config/scenes/car_two_routes.toml")?;
-    let SystemSpec::KinematicCar(car) = &scene.system else {
-        bail!("the optimiser benchmark needs a car scene, {} is not", scene.source.display());
-    };
-    // A typical cycle: the prediction is a little off the planned state, one child.
-    let planned = scene.start_state::<3>();
-    let u = Control::<2>::new(0.6, 0.1);
-    let child = Child { state: car.propagate(&planned, &u, scene.control_duration), control: u };
-    let predicted = planned + State::<3>::new(0.002, -0.003, 0.02);
-
     let pools = a
         .threads
         .iter()
         .map(|&n| rayon::ThreadPoolBuilder::new().num_threads(n).build().map(|p| (n, p)))
         .collect::<Result<Vec<_>, _>>()?;
-    let optimisers = a
-        .samples
-        .iter()
-        .map(|&b| {
-            let settings = OptimiserSettings {
-                samples: b,
-                sigma: scene.noise_sigma.clone(),
-                iterations: a.iterations,
-                adam: AdamSettings::default(),
-                control_duration: scene.control_duration,
-            };
-            RecoveryOptimiser::new(car.clone(), CarLoss { angle_weight: car.angle_weight }, settings).map(|o| (b, o))
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-
     let load_before = load_average();
-    // Warm up every pool and size, then interleave the repetitions so that load from other
-    // processes spreads over all configurations alike.
-    // (b, threads, repetition, wall seconds, CPU seconds of the whole process)
-    let mut raw: Vec<(usize, usize, usize, f64, f64)> = Vec::new();
-    for rep in 0..a.repetitions + 2 {
-        for (b, opt) in &optimisers {
-            for (n, pool) in &pools {
-                let cpu0 = process_cpu_ns();
-                let t0 = Instant::now();
-                let c = pool.install(|| opt.optimise(&predicted, &[child], rep as u64, None))?;
-                let dt = t0.elapsed().as_secs_f64();
-                let cpu = (process_cpu_ns() - cpu0) as f64 * 1e-9;
-                std::hint::black_box(&c);
-                if rep >= 2 {
-                    raw.push((*b, *n, rep - 2, dt, cpu));
-                }
-            }
-        }
-    }
+    let raw = scene.visit(Timing { a: &a, pools: &pools })?;
+    let system = scene.system.name();
 
     let mut table = Vec::new();
-    for (b, _) in &optimisers {
+    for b in &a.samples {
         for (n, _) in &pools {
             let cell = || raw.iter().filter(|r| r.0 == *b && r.1 == *n);
             let mut t: Vec<f64> = cell().map(|r| r.3).collect();
@@ -131,12 +92,12 @@ pub fn run(a: OptimiserBenchArgs) -> Result<ExitCode> {
     let md = markdown(&a, &table, &load_before);
     write("optimiser.md", &md)?;
     let mut chart = LineChart::new(
-        format!("Recovery optimiser, car, c = 1, {} Adam steps", a.iterations),
+        format!("Recovery optimiser, {system}, c = 1, {} Adam steps", a.iterations),
         "b (samples)",
         "median wall time (ms)",
     )
     .log_log()
-    .with_reference(GOAL_MS, "goal: b = 5000 in 10 ms");
+    .with_reference(GOAL_MS, "car goal: b = 5000 in 10 ms");
     for (n, _) in &pools {
         let pts = table.iter().filter(|c| c.threads == *n).map(|c| (c.b as f64, c.median_ms)).collect();
         chart = chart.with_series(Series::new(format!("{n} thread{}", if *n == 1 { "" } else { "s" }), pts));
@@ -145,6 +106,64 @@ pub fn run(a: OptimiserBenchArgs) -> Result<ExitCode> {
     print!("{md}");
     println!("files in {}", a.out.display());
     Ok(ExitCode::SUCCESS)
+}
+
+/// (b, threads, repetition, wall seconds, CPU seconds of the whole process)
+type Raw = Vec<(usize, usize, usize, f64, f64)>;
+
+/// The timed calls, generic over the scene's system.
+struct Timing<'a> {
+    a: &'a OptimiserBenchArgs,
+    pools: &'a [(usize, rayon::ThreadPool)],
+}
+
+impl SystemVisitor for Timing<'_> {
+    type Output = Result<Raw>;
+
+    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) -> Result<Raw> {
+        let a = self.a;
+        // A typical cycle: one child from the start, the prediction one σ of noise off the
+        // planned state (a fixed state offset where the scene is noise-free).
+        let planned = scene.start_state::<NX>();
+        let u = system.sample_control(&mut aura_model::rng::stream(7, 0));
+        let child = Child { state: system.propagate(&planned, &u, scene.control_duration), control: u };
+        let sigma = scene.noise_sigma_state::<NX>();
+        let offset = if sigma.iter().all(|s| *s == 0.0) { State::<NX>::repeat(0.003) } else { sigma };
+        let predicted = system.normalize(planned + offset);
+        let optimisers = a
+            .samples
+            .iter()
+            .map(|&b| {
+                let settings = OptimiserSettings {
+                    samples: b,
+                    sigma: scene.noise_sigma.clone(),
+                    iterations: a.iterations,
+                    adam: AdamSettings::default(),
+                    control_duration: scene.control_duration,
+                };
+                RecoveryOptimiser::new(system.clone(), SystemLoss::for_system(system), settings).map(|o| (b, o))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        // Warm up every pool and size, then interleave the repetitions so that load from
+        // other processes spreads over all configurations alike.
+        let mut raw = Raw::new();
+        for rep in 0..a.repetitions + 2 {
+            for (b, opt) in &optimisers {
+                for (n, pool) in self.pools {
+                    let cpu0 = process_cpu_ns();
+                    let t0 = Instant::now();
+                    let c = pool.install(|| opt.optimise(&predicted, &[child], rep as u64, None))?;
+                    let dt = t0.elapsed().as_secs_f64();
+                    let cpu = (process_cpu_ns() - cpu0) as f64 * 1e-9;
+                    std::hint::black_box(&c);
+                    if rep >= 2 {
+                        raw.push((*b, *n, rep - 2, dt, cpu));
+                    }
+                }
+            }
+        }
+        Ok(raw)
+    }
 }
 
 /// One (b, threads) cell of the benchmark.

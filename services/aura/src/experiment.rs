@@ -4,9 +4,9 @@
 use crate::experiment_harness::{self, HarnessArgs};
 use anyhow::{bail, Context, Result};
 use aura_experiments::tracking::{self, TrackingConfig};
-use aura_model::{Scene, SystemSpec};
+use aura_model::{Scene, SystemInfo};
 use aura_optimise::AdamSettings;
-use clap::{Args, Subcommand, ValueEnum};
+use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -33,38 +33,19 @@ pub enum ExperimentCommand {
     Tracking(TrackingArgs),
 }
 
-/// The systems of the experiments, each with its default scene.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum SystemArg {
-    Car,
-    DoubleIntegrator,
-    /// Planar pushing with the learned model (config/scenes/push_table.toml).
-    Pushing,
-}
-
-impl SystemArg {
-    fn default_scene(self) -> &'static str {
-        match self {
-            SystemArg::Car => "config/scenes/car_two_routes.toml",
-            SystemArg::DoubleIntegrator => "config/scenes/di_boxes.toml",
-            SystemArg::Pushing => "config/scenes/push_table.toml",
-        }
-    }
-
-    fn matches(self, spec: &SystemSpec) -> bool {
-        matches!(
-            (self, spec),
-            (SystemArg::Car, SystemSpec::KinematicCar(_))
-                | (SystemArg::DoubleIntegrator, SystemSpec::DoubleIntegrator(_))
-                | (SystemArg::Pushing, SystemSpec::Pushing(_))
-        )
-    }
+/// A registered system chosen on the command line by its option (`--system car`); its
+/// example scene is the default scene. `--help` lists the registry's options.
+pub fn system_parser() -> impl clap::builder::TypedValueParser<Value = &'static SystemInfo> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(aura_model::SYSTEMS.iter().map(|s| s.option))
+        .map(|o| SystemInfo::find(&o).expect("a registered option"))
 }
 
 #[derive(Debug, Args)]
 pub struct TrackingArgs {
-    #[arg(long, value_enum)]
-    pub system: SystemArg,
+    /// The system (its example scene unless --scene is given).
+    #[arg(long, value_parser = system_parser())]
+    pub system: &'static SystemInfo,
     #[arg(long, default_value_t = 100)]
     pub trials: usize,
     #[arg(long, default_value_t = 0)]
@@ -121,9 +102,9 @@ pub(crate) fn resolve_scene(given: Option<&Path>, default: &str) -> Result<Scene
 }
 
 fn run_tracking(a: TrackingArgs) -> Result<ExitCode> {
-    let scene = resolve_scene(a.scene.as_deref(), a.system.default_scene())?;
-    if !a.system.matches(&scene.system) {
-        bail!("scene {} is not a {:?} scene", scene.source.display(), a.system);
+    let scene = resolve_scene(a.scene.as_deref(), a.system.example_scene)?;
+    if scene.system.name() != a.system.name {
+        bail!("scene {} is not a {} scene", scene.source.display(), a.system.name);
     }
     if !(a.sample_sigma_scale.is_finite() && a.sample_sigma_scale >= 0.0) {
         bail!("--sample-sigma-scale must be finite and >= 0, got {}", a.sample_sigma_scale);
@@ -143,7 +124,7 @@ fn run_tracking(a: TrackingArgs) -> Result<ExitCode> {
             .expect("a valid template")
             .progress_chars("=> "),
     );
-    bar.set_prefix(format!("tracking {:?}", a.system));
+    bar.set_prefix(format!("tracking {}", a.system.option));
     let start = Instant::now();
     let s = tracking::run(&config, &|| bar.inc(1)).context("the tracking experiment failed")?;
     bar.finish_and_clear();
@@ -175,7 +156,7 @@ fn run_tracking(a: TrackingArgs) -> Result<ExitCode> {
 mod tests {
     use super::*;
 
-    fn args(system: SystemArg, scene: Option<PathBuf>, out: PathBuf) -> TrackingArgs {
+    fn args(system: &'static SystemInfo, scene: Option<PathBuf>, out: PathBuf) -> TrackingArgs {
         TrackingArgs {
             system,
             trials: 2,
@@ -190,16 +171,20 @@ mod tests {
         }
     }
 
+    fn di() -> &'static SystemInfo {
+        SystemInfo::find("double-integrator").unwrap()
+    }
+
     #[test]
     fn tracking_runs_on_the_default_scene_and_refuses_a_scene_of_another_system() {
         let out = std::env::temp_dir().join(format!("aura-cli-tracking-{}", std::process::id()));
-        run_tracking(args(SystemArg::DoubleIntegrator, None, out.clone())).unwrap();
+        run_tracking(args(di(), None, out.clone())).unwrap();
         for f in ["steps.csv", "trials.csv", "summary.json", "summary.md", "error_per_step.svg"] {
             assert!(out.join(f).exists(), "{f} missing");
         }
         let car_scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/scenes/car_two_routes.toml");
-        let e = run_tracking(args(SystemArg::DoubleIntegrator, Some(car_scene), out.clone())).unwrap_err();
-        assert!(e.to_string().contains("is not a DoubleIntegrator scene"), "{e}");
+        let e = run_tracking(args(di(), Some(car_scene), out.clone())).unwrap_err();
+        assert!(e.to_string().contains("is not a double_integrator scene"), "{e}");
         let _ = std::fs::remove_dir_all(out);
     }
 }

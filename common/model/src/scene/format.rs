@@ -11,45 +11,24 @@ use std::path::Path;
 pub struct RawScene {
     pub name: String,
     pub system: String,
-    pub dynamics: RawDynamics,
+    pub dynamics: Section,
     pub bounds: RawBounds,
     pub robot_radius: f64,
     #[serde(default)]
     pub obstacles: Vec<RawObstacle>,
     pub start: Vec<f64>,
     pub goal: RawGoal,
-    pub metric: RawMetric,
+    pub metric: Section,
     pub control_duration: f64,
     pub collision_step: f64,
     pub sst: RawSst,
     #[serde(default)]
-    pub noise: RawNoise,
+    pub noise: Section,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawDynamics {
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub wheelbase: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub speed: Option<[f64; 2]>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub steering: Option<[f64; 2]>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub velocity: Option<[f64; 2]>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub acceleration: Option<[f64; 2]>,
-    /// Pushing: the learned model's weight file, relative to the scene file (absolute in a
-    /// resolved scene).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub model: Option<String>,
-    /// Pushing: the contact offset along the face, as a fraction of its length.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub side: Option<[f64; 2]>,
-    /// Pushing: the pusher's travel per push, metres.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub distance: Option<[f64; 2]>,
-}
+/// A system's own section (`[dynamics]`, `[metric]`, `[noise]`): its keys are the system's
+/// to define ([`super::model::SceneModel`]), and are checked against them at validation.
+pub type Section = toml::Table;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -94,31 +73,10 @@ pub struct RawGoal {
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct RawMetric {
-    pub position_weight: f64,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub angle_weight: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub velocity_weight: Option<f64>,
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct RawSst {
     pub selection_radius: f64,
     pub pruning_radius: f64,
     pub goal_bias: f64,
-}
-
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawNoise {
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub position_sigma: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub angle_sigma: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub velocity_sigma: Option<f64>,
 }
 
 fn field_of(path: &serde_path_to_error::Path) -> String {

@@ -7,16 +7,17 @@
 //! field and the reason.
 
 mod format;
-mod validate;
+pub(crate) mod model;
+pub(crate) mod validate;
 
-use crate::car::KinematicCar;
 use crate::collision::CollisionWorld;
-use crate::double_integrator::DoubleIntegrator;
-use crate::pushing::Pushing;
+use crate::registry::{SpecVisitor, SystemSpec};
 use crate::system::{State, System};
 use std::path::{Path, PathBuf};
 
-pub use format::RawScene;
+pub use format::{RawScene, Section};
+pub use model::{NoiseReach, NoiseSpec, SceneModel, Sections};
+pub use validate::Checker;
 pub use validate::{MAGNITUDE, MAX_COLLISION_STEPS, MAX_OBSTACLE_TESTS_PER_EDGE};
 
 /// The memory one process of ours may plan for: a scene, a scenario or a command line whose
@@ -97,6 +98,10 @@ pub struct Scene {
     pub sst: SstParams,
     /// Standard deviation of the additive Gaussian execution noise, per state component.
     pub noise_sigma: Vec<f64>,
+    /// How far that noise moves the position per interval.
+    pub noise_reach: NoiseReach,
+    /// The scene field that sets `noise_reach`.
+    pub noise_field: &'static str,
     /// The schema form, kept to write the resolved scene back out.
     pub raw: RawScene,
 }
@@ -107,26 +112,6 @@ pub struct SstParams {
     pub selection_radius: f64,
     pub pruning_radius: f64,
     pub goal_bias: f64,
-}
-
-/// The system of a scene, with its parameters and metric weights.
-#[derive(Debug, Clone, PartialEq)]
-pub enum SystemSpec {
-    KinematicCar(KinematicCar),
-    DoubleIntegrator(DoubleIntegrator),
-    /// Planar pushing with a learned model (x, y, θ of the object; face, side, distance).
-    Pushing(Pushing),
-}
-
-impl SystemSpec {
-    /// The system's name ([`System::name`]).
-    pub fn name(&self) -> &'static str {
-        match self {
-            SystemSpec::KinematicCar(s) => s.name(),
-            SystemSpec::DoubleIntegrator(s) => s.name(),
-            SystemSpec::Pushing(s) => s.name(),
-        }
-    }
 }
 
 /// Code that is generic over the system of a scene: [`Scene::visit`] calls it with the
@@ -198,9 +183,9 @@ impl Scene {
     /// or σ of the velocity × Δt) reach the smallest extent of the workspace, one step of
     /// the plant can leave it, and no plan means anything.
     pub fn noise_leaves_workspace(&self, scale: f64) -> Option<String> {
-        let (sigma, what) = match self.system {
-            SystemSpec::KinematicCar(_) | SystemSpec::Pushing(_) => (self.noise_sigma[0], "position"),
-            SystemSpec::DoubleIntegrator(_) => (self.noise_sigma[3] * self.control_duration, "velocity × Δt"),
+        let (sigma, what) = match self.noise_reach {
+            NoiseReach::Position(s) => (s, "position"),
+            NoiseReach::Velocity(s) => (s * self.control_duration, "velocity × Δt"),
         };
         let step = 3.0 * sigma * scale;
         let extent = (0..self.world.dims).map(|i| self.world.max[i] - self.world.min[i]).fold(f64::INFINITY, f64::min);
@@ -214,11 +199,14 @@ impl Scene {
 
     /// Calls `v` with the concrete system of this scene.
     pub fn visit<V: SystemVisitor>(&self, v: V) -> V::Output {
-        match &self.system {
-            SystemSpec::KinematicCar(s) => v.visit::<3, 2, _>(s, self),
-            SystemSpec::DoubleIntegrator(s) => v.visit::<6, 3, _>(s, self),
-            SystemSpec::Pushing(s) => v.visit::<3, 3, _>(s, self),
+        struct WithScene<'a, V>(V, &'a Scene);
+        impl<V: SystemVisitor> SpecVisitor for WithScene<'_, V> {
+            type Output = V::Output;
+            fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, s: &S) -> V::Output {
+                self.0.visit(s, self.1)
+            }
         }
+        self.system.visit(WithScene(v, self))
     }
 
     /// The start state (dimension checked at validation).

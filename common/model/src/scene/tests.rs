@@ -165,6 +165,22 @@ fn fields_of_the_other_system_are_refused() {
     assert_eq!(e.field, "metric.velocity_weight", "{e}");
 }
 
+/// Each system defines its own section keys: a typo lists the keys its system accepts, a
+/// key of another registered system names that system.
+#[test]
+fn section_keys_come_from_the_system() {
+    let e = broken(|v| v["dynamics"]["wheelbse"] = serde_json::json!(0.3));
+    assert_eq!(e.field, "dynamics.wheelbse", "{e}");
+    assert!(e.reason.contains("`wheelbase`") && e.reason.contains("`steering`"), "{e}");
+    let e = broken(|v| v["dynamics"]["model"] = serde_json::json!("m.json"));
+    assert_eq!(e.field, "dynamics.model", "{e}");
+    assert!(e.reason.contains("it is a pushing field"), "{e}");
+    let e = broken(|v| v["noise"]["position_sigma"] = serde_json::json!("much"));
+    assert_eq!(e.field, "noise.position_sigma", "{e}");
+    let e = broken(|v| v["dynamics"]["speed"] = serde_json::json!([0.1]));
+    assert_eq!(e.field, "dynamics.speed", "{e}");
+}
+
 #[test]
 fn obstacle_errors_name_the_obstacle_in_toml_as_in_json() {
     let car = std::fs::read_to_string(config("car_two_routes.toml")).unwrap();
@@ -258,7 +274,7 @@ fn a_pushing_scene_loads_its_model_and_refuses_what_does_not_fit() {
     assert_eq!(s.noise_sigma, vec![0.003, 0.003, 0.05]);
     assert_eq!(s.system.name(), "pushing");
     // The resolved form names the model absolutely, so a copy elsewhere still loads it.
-    assert!(Path::new(s.raw.dynamics.model.as_deref().unwrap()).is_absolute());
+    assert!(Path::new(s.raw.dynamics["model"].as_str().unwrap()).is_absolute());
     let elsewhere = Scene::from_json(&s.to_json(), Path::new("/tmp/elsewhere/scene.json")).unwrap();
     assert_eq!(elsewhere.system, s.system);
 

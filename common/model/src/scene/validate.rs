@@ -1,14 +1,10 @@
 //! From a file's schema form to a checked [`Scene`].
 use super::format::RawScene;
-use super::{Scene, SceneError, SstParams, SystemSpec};
-use crate::car::KinematicCar;
+use super::{Scene, SceneError, SstParams};
 use crate::collision::{CollisionWorld, Obstacle};
-use crate::double_integrator::DoubleIntegrator;
-use crate::pushing::Pushing;
+use crate::registry::{SpecVisitor, SystemSpec};
 use crate::system::System;
-use aura_learned::Mlp;
 use std::path::Path;
-use std::sync::Arc;
 
 /// The largest size of any number of a scene (metres, seconds, weights).
 pub const MAGNITUDE: f64 = 1e6;
@@ -21,16 +17,23 @@ pub const MAX_COLLISION_STEPS: f64 = 10_000.0;
 /// against every obstacle): about a millisecond, the most one iteration may cost.
 pub const MAX_OBSTACLE_TESTS_PER_EDGE: f64 = 1e6;
 
-pub(crate) struct Checker<'a> {
+/// Checks one scene file's numbers; every error names the file, the field and the reason.
+#[derive(Debug)]
+pub struct Checker<'a> {
     pub(crate) file: &'a Path,
 }
 
 impl Checker<'_> {
-    pub(crate) fn err(&self, field: impl Into<String>, reason: impl Into<String>) -> SceneError {
+    /// The scene file (relative paths inside it are relative to its folder).
+    pub fn file(&self) -> &Path {
+        self.file
+    }
+
+    pub fn err(&self, field: impl Into<String>, reason: impl Into<String>) -> SceneError {
         SceneError::new(self.file, field, reason)
     }
 
-    fn finite(&self, field: &str, v: f64) -> Result<f64, SceneError> {
+    pub fn finite(&self, field: &str, v: f64) -> Result<f64, SceneError> {
         if v.is_finite() {
             Ok(v)
         } else {
@@ -38,7 +41,7 @@ impl Checker<'_> {
         }
     }
 
-    fn positive(&self, field: &str, v: f64) -> Result<f64, SceneError> {
+    pub fn positive(&self, field: &str, v: f64) -> Result<f64, SceneError> {
         if self.finite(field, v)? > 0.0 {
             Ok(v)
         } else {
@@ -46,7 +49,7 @@ impl Checker<'_> {
         }
     }
 
-    fn non_negative(&self, field: &str, v: f64) -> Result<f64, SceneError> {
+    pub fn non_negative(&self, field: &str, v: f64) -> Result<f64, SceneError> {
         if self.finite(field, v)? >= 0.0 {
             Ok(v)
         } else {
@@ -56,7 +59,7 @@ impl Checker<'_> {
 
     /// A finite number of at most [`MAGNITUDE`] in size: larger ones are no physical scene
     /// and overflow what samplers, indices and step counts are built from.
-    fn sane(&self, field: &str, v: f64) -> Result<f64, SceneError> {
+    pub fn sane(&self, field: &str, v: f64) -> Result<f64, SceneError> {
         if self.finite(field, v)?.abs() <= MAGNITUDE {
             Ok(v)
         } else {
@@ -64,7 +67,7 @@ impl Checker<'_> {
         }
     }
 
-    fn range(&self, field: &str, r: Option<[f64; 2]>) -> Result<[f64; 2], SceneError> {
+    pub fn range(&self, field: &str, r: Option<[f64; 2]>) -> Result<[f64; 2], SceneError> {
         let r = r.ok_or_else(|| self.err(field, "missing"))?;
         self.sane(field, r[0])?;
         self.sane(field, r[1])?;
@@ -74,7 +77,7 @@ impl Checker<'_> {
         Ok(r)
     }
 
-    fn vector(&self, field: &str, v: &[f64], dim: usize) -> Result<[f64; 3], SceneError> {
+    pub fn vector(&self, field: &str, v: &[f64], dim: usize) -> Result<[f64; 3], SceneError> {
         if v.len() != dim {
             return Err(self.err(field, format!("expected {dim} numbers, got {}", v.len())));
         }
@@ -85,12 +88,12 @@ impl Checker<'_> {
         Ok(out)
     }
 
-    fn weight(&self, field: &str, w: Option<f64>) -> Result<f64, SceneError> {
+    pub fn weight(&self, field: &str, w: Option<f64>) -> Result<f64, SceneError> {
         self.scale(field, w.ok_or_else(|| self.err(field, "missing"))?)
     }
 
     /// A positive factor within [1/MAGNITUDE, MAGNITUDE] (metric weights, lengths, durations).
-    pub(crate) fn scale(&self, field: &str, v: f64) -> Result<f64, SceneError> {
+    pub fn scale(&self, field: &str, v: f64) -> Result<f64, SceneError> {
         let v = self.positive(field, v)?;
         if (1.0 / MAGNITUDE..=MAGNITUDE).contains(&v) {
             Ok(v)
@@ -99,16 +102,8 @@ impl Checker<'_> {
         }
     }
 
-    fn sigma(&self, field: &str, s: Option<f64>) -> Result<f64, SceneError> {
+    pub fn sigma(&self, field: &str, s: Option<f64>) -> Result<f64, SceneError> {
         self.non_negative(field, self.sane(field, s.unwrap_or(0.0))?)
-    }
-
-    /// A key that the file's system does not read: refused, as a typo would be.
-    fn foreign<T>(&self, field: &str, v: &Option<T>, system: &str, owner: &str) -> Result<(), SceneError> {
-        match v {
-            Some(_) => Err(self.err(field, format!("a {system} scene has no such field (it is a {owner} field)"))),
-            None => Ok(()),
-        }
     }
 }
 
@@ -149,118 +144,10 @@ pub(crate) fn check_edge_cost(
     Ok(())
 }
 
-/// The pushing system of a scene: its model file loaded (path made absolute in `raw`, so
-/// that a resolved scene written elsewhere still finds it), its control ranges within the
-/// ranges the model was trained on, its metric; car and double-integrator fields refused.
-fn pushing_model(c: &Checker, raw: &mut RawScene) -> Result<Pushing, SceneError> {
-    let d = &raw.dynamics;
-    for (field, set) in [
-        ("dynamics.wheelbase", d.wheelbase.is_some()),
-        ("dynamics.speed", d.speed.is_some()),
-        ("dynamics.steering", d.steering.is_some()),
-        ("dynamics.velocity", d.velocity.is_some()),
-        ("dynamics.acceleration", d.acceleration.is_some()),
-        ("metric.velocity_weight", raw.metric.velocity_weight.is_some()),
-        ("noise.velocity_sigma", raw.noise.velocity_sigma.is_some()),
-    ] {
-        c.foreign(field, &set.then_some(()), "pushing", "car or double-integrator")?;
-    }
-    let rel = d.model.as_deref().ok_or_else(|| c.err("dynamics.model", "missing (the learned model's weight file)"))?;
-    let path = c.file.parent().unwrap_or(Path::new(".")).join(rel);
-    let mlp = Mlp::load(&path).map_err(|e| c.err("dynamics.model", e.to_string()))?;
-    if (mlp.inputs(), mlp.outputs()) != (3, 3) {
-        return Err(c.err(
-            "dynamics.model",
-            format!("a pushing model maps 3 inputs to 3 outputs, this one {} to {}", mlp.inputs(), mlp.outputs()),
-        ));
-    }
-    let mut p = Pushing::new(Arc::new(mlp), c.scale("control_duration", raw.control_duration)?);
-    // The model was trained on side ±0.4 and distance 0–0.13 m: no extrapolation.
-    let within = |field: &str, r: Option<[f64; 2]>, trained: [f64; 2]| {
-        let r = c.range(field, r)?;
-        if r[0] < trained[0] || r[1] > trained[1] {
-            return Err(c.err(field, format!("{r:?} leaves the range the model was trained on, {trained:?}")));
-        }
-        Ok(r)
-    };
-    p.side = within("dynamics.side", d.side, p.side)?;
-    p.distance = within("dynamics.distance", d.distance, p.distance)?;
-    p.position_weight = c.scale("metric.position_weight", raw.metric.position_weight)?;
-    p.angle_weight = c.weight("metric.angle_weight", raw.metric.angle_weight)?;
-    raw.dynamics.model = Some(std::fs::canonicalize(&path).unwrap_or(path).display().to_string());
-    Ok(p)
-}
-
 pub(crate) fn validate(mut raw: RawScene, file: &Path) -> Result<Scene, SceneError> {
     let c = Checker { file };
-    if raw.system != "pushing" {
-        for (field, v) in [
-            ("dynamics.model", raw.dynamics.model.is_some()),
-            ("dynamics.side", raw.dynamics.side.is_some()),
-            ("dynamics.distance", raw.dynamics.distance.is_some()),
-        ] {
-            c.foreign(field, &v.then_some(()), &raw.system, "pushing")?;
-        }
-    }
-    let pushing = if raw.system == "pushing" { Some(pushing_model(&c, &mut raw)?) } else { None };
-    let d = &raw.dynamics;
-    let (system, noise_sigma) = match raw.system.as_str() {
-        "kinematic_car" => {
-            let (me, di) = ("kinematic_car", "double_integrator");
-            c.foreign("dynamics.velocity", &d.velocity, me, di)?;
-            c.foreign("dynamics.acceleration", &d.acceleration, me, di)?;
-            c.foreign("metric.velocity_weight", &raw.metric.velocity_weight, me, di)?;
-            c.foreign("noise.velocity_sigma", &raw.noise.velocity_sigma, me, di)?;
-            let car = KinematicCar {
-                wheelbase: c
-                    .scale("dynamics.wheelbase", d.wheelbase.ok_or_else(|| c.err("dynamics.wheelbase", "missing"))?)?,
-                speed: c.range("dynamics.speed", d.speed)?,
-                steering: c.range("dynamics.steering", d.steering)?,
-                position_weight: c.scale("metric.position_weight", raw.metric.position_weight)?,
-                angle_weight: c.weight("metric.angle_weight", raw.metric.angle_weight)?,
-            };
-            if car.steering[0].abs() >= std::f64::consts::FRAC_PI_2
-                || car.steering[1].abs() >= std::f64::consts::FRAC_PI_2
-            {
-                return Err(c.err("dynamics.steering", "steering angles must lie strictly within ±π/2"));
-            }
-            let p = c.sigma("noise.position_sigma", raw.noise.position_sigma)?;
-            let a = c.sigma("noise.angle_sigma", raw.noise.angle_sigma)?;
-            (SystemSpec::KinematicCar(car), vec![p, p, a])
-        }
-        "double_integrator" => {
-            let (me, car) = ("double_integrator", "kinematic_car");
-            c.foreign("dynamics.wheelbase", &d.wheelbase, me, car)?;
-            c.foreign("dynamics.speed", &d.speed, me, car)?;
-            c.foreign("dynamics.steering", &d.steering, me, car)?;
-            c.foreign("metric.angle_weight", &raw.metric.angle_weight, me, car)?;
-            c.foreign("noise.position_sigma", &raw.noise.position_sigma, me, car)?;
-            c.foreign("noise.angle_sigma", &raw.noise.angle_sigma, me, car)?;
-            let di = DoubleIntegrator {
-                velocity: c.range("dynamics.velocity", d.velocity)?,
-                acceleration: c.range("dynamics.acceleration", d.acceleration)?,
-                position_weight: c.scale("metric.position_weight", raw.metric.position_weight)?,
-                velocity_weight: c.weight("metric.velocity_weight", raw.metric.velocity_weight)?,
-            };
-            let v = c.sigma("noise.velocity_sigma", raw.noise.velocity_sigma)?;
-            (SystemSpec::DoubleIntegrator(di), vec![0.0, 0.0, 0.0, v, v, v])
-        }
-        "pushing" => {
-            let p = c.sigma("noise.position_sigma", raw.noise.position_sigma)?;
-            let a = c.sigma("noise.angle_sigma", raw.noise.angle_sigma)?;
-            (SystemSpec::Pushing(pushing.expect("loaded above")), vec![p, p, a])
-        }
-        other => {
-            return Err(c.err(
-                "system",
-                format!("unknown system `{other}`: expected `kinematic_car`, `double_integrator` or `pushing`"),
-            ))
-        }
-    };
-    let (dims, state_dim) = match &system {
-        SystemSpec::KinematicCar(_) | SystemSpec::Pushing(_) => (2, 3),
-        SystemSpec::DoubleIntegrator(_) => (3, 6),
-    };
+    let (system, noise) = SystemSpec::parse(&mut raw, &c)?;
+    let (dims, state_dim) = system.visit(Dims);
 
     let min = c.vector("bounds.min", &raw.bounds.min, dims)?;
     let max = c.vector("bounds.max", &raw.bounds.max, dims)?;
@@ -324,18 +211,26 @@ pub(crate) fn validate(mut raw: RawScene, file: &Path) -> Result<Scene, SceneErr
         control_duration,
         collision_step,
         sst,
-        noise_sigma,
+        noise_sigma: noise.sigma,
+        noise_reach: noise.reach,
+        noise_field: noise.field,
         raw,
     };
     check_endpoints(&scene, &c)?;
     if let Some(why) = scene.noise_leaves_workspace(1.0) {
-        let field = match scene.system {
-            SystemSpec::KinematicCar(_) | SystemSpec::Pushing(_) => "noise.position_sigma",
-            SystemSpec::DoubleIntegrator(_) => "noise.velocity_sigma",
-        };
-        return Err(c.err(field, why));
+        return Err(c.err(scene.noise_field, why));
     }
     Ok(scene)
+}
+
+/// The workspace's and the state's dimensions of a system.
+struct Dims;
+
+impl SpecVisitor for Dims {
+    type Output = (usize, usize);
+    fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, s: &S) -> (usize, usize) {
+        (s.workspace_dims(), NX)
+    }
 }
 
 /// Start and goal must be valid states; the goal region must not be empty of valid states
@@ -357,9 +252,12 @@ fn check_endpoints(scene: &Scene, c: &Checker) -> Result<(), SceneError> {
         }
         Ok(())
     }
-    match &scene.system {
-        SystemSpec::KinematicCar(s) => check(s, scene, c),
-        SystemSpec::DoubleIntegrator(s) => check(s, scene, c),
-        SystemSpec::Pushing(s) => check(s, scene, c),
+    struct Endpoints<'a>(&'a Scene, &'a Checker<'a>);
+    impl SpecVisitor for Endpoints<'_> {
+        type Output = Result<(), SceneError>;
+        fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, s: &S) -> Self::Output {
+            check(s, self.0, self.1)
+        }
     }
+    scene.system.visit(Endpoints(scene, c))
 }

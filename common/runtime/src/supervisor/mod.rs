@@ -142,7 +142,6 @@ struct Inboxes {
 /// at once (the journal); the rest is small and kept for the end.
 struct Recorder<'a> {
     scene: &'a Scene,
-    nx: usize,
     run_id: u64,
     /// The scenario's message sizes, for `aura_bus::validate`.
     limits: Limits,
@@ -257,15 +256,12 @@ impl Recorder<'_> {
             if h.plans == 0 {
                 continue;
             }
-            let nx = self.nx;
+            let scene = self.scene;
             let path: Vec<[f64; 3]> = p
                 .payload()
                 .iter()
                 .filter(|e| e.plan == 0 && e.role == ROLE_PATH)
-                .map(|e| {
-                    let v = e.state.as_slice();
-                    [v[0], v.get(1).copied().unwrap_or(0.0), if nx >= 6 { v[2] } else { 0.0 }]
-                })
+                .filter_map(|e| outputs::position(scene, e.state.as_slice()))
                 .collect();
             if self.first_plan.is_empty() {
                 self.first_plan = path.clone();
@@ -374,7 +370,6 @@ impl Supervisor<'_> {
         })?;
         let mut rec = Recorder {
             scene,
-            nx,
             run_id: self.run_id,
             limits: service::limits_of(self.scenario),
             journal,
@@ -577,7 +572,6 @@ mod tests {
         let scene = &scenario.scene;
         let mut rec = Recorder {
             scene,
-            nx: 3,
             run_id: 7,
             limits: service::limits_of(&scenario),
             journal: Journal::create(&dir, 3, 2, 0).unwrap(),

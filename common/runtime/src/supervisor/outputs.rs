@@ -168,6 +168,19 @@ pub fn distance(scene: &Scene, a: &[f64], b: &[f64]) -> Option<f64> {
     scene.visit(Dist(a, b))
 }
 
+/// The workspace position of a state given as a slice ([`System::position`]); `None` unless
+/// it has the system's dimension.
+pub fn position(scene: &Scene, x: &[f64]) -> Option<[f64; 3]> {
+    struct Pos<'a>(&'a [f64]);
+    impl SystemVisitor for Pos<'_> {
+        type Output = Option<[f64; 3]>;
+        fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, s: &S, _: &Scene) -> Option<[f64; 3]> {
+            (self.0.len() == NX).then(|| s.position(&State::<NX>::from_column_slice(self.0)))
+        }
+    }
+    scene.visit(Pos(x))
+}
+
 /// What the bus gave the supervisor besides the records on disk (none of it after the
 /// supervisor died).
 #[derive(Debug, Default)]
