@@ -58,8 +58,10 @@ pub struct Mppi<const NX: usize, const NU: usize, S> {
     system: S,
     cost: SceneCost<NX>,
     settings: MppiSettings,
-    /// Σ⁻¹ diagonal.
+    /// Σ⁻¹ diagonal, zero for the discrete components: the control cost's weights.
     inv_var: Control<NU>,
+    /// The discrete components (indices), in order; empty for a continuous control.
+    discrete: Vec<usize>,
     sigma: Control<NU>,
     nominal: Vec<Control<NU>>,
     /// Per-sample perturbations actually applied (clamped control − nominal), K·H.
@@ -81,7 +83,11 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Mppi<NX, NU, S> {
         }
         let cost = SceneCost::new(scene, settings.cost)?;
         let sigma = Control::<NU>::from_column_slice(&settings.sigma);
-        let inv_var = sigma.map(|s| 1.0 / (s * s));
+        let discrete: Vec<usize> = (0..NU).filter(|&i| settings.discrete.get(i).copied().unwrap_or(false)).collect();
+        let mut inv_var = sigma.map(|s| 1.0 / (s * s));
+        for &i in &discrete {
+            inv_var[i] = 0.0;
+        }
         let rest = system.clamp_control(&Control::<NU>::zeros());
         let (k, h) = (settings.samples, settings.horizon);
         Ok(Mppi {
@@ -93,6 +99,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Mppi<NX, NU, S> {
             cost,
             settings,
             inv_var,
+            discrete,
             sigma,
         })
     }
@@ -212,13 +219,19 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Mppi<NX, NU, S> {
                 sum_sq += *w * *w;
             }
         }
-        // u ← u + Σ_k w_k ε_k: a convex combination of in-bounds controls, so in bounds.
-        for (k, &w) in self.weights.iter().enumerate() {
-            if w == 0.0 {
-                continue;
+        if self.discrete.is_empty() {
+            // u ← u + Σ_k w_k ε_k: a convex combination of in-bounds controls, so in bounds.
+            for (k, &w) in self.weights.iter().enumerate() {
+                if w == 0.0 {
+                    continue;
+                }
+                for (u, e) in self.nominal.iter_mut().zip(&self.perturbations[k * h..(k + 1) * h]) {
+                    *u += e * w;
+                }
             }
-            for (u, e) in self.nominal.iter_mut().zip(&self.perturbations[k * h..(k + 1) * h]) {
-                *u += e * w;
+        } else {
+            for t in 0..h {
+                self.nominal[t] = self.discrete_update(t);
             }
         }
         for u in &mut self.nominal {
@@ -231,6 +244,46 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Mppi<NX, NU, S> {
             weighted_cost,
             effective_samples: 1.0 / sum_sq,
         }
+    }
+
+    /// The update of step `t` with discrete components: the discrete values with the
+    /// largest total weight (ties: the first in sample order), the continuous components
+    /// averaged over the rollouts with those values (weights renormalised). A convex
+    /// combination of in-bounds controls again. Runs in sample order on one thread.
+    fn discrete_update(&self, t: usize) -> Control<NU> {
+        let h = self.settings.horizon;
+        let u = self.nominal[t];
+        let values = |k: usize| -> Control<NU> { u + self.perturbations[k * h + t] };
+        let same = |a: &Control<NU>, b: &Control<NU>| self.discrete.iter().all(|&i| a[i] == b[i]);
+        // Total weight per distinct discrete value, in order of first appearance.
+        let mut groups: Vec<(Control<NU>, f64)> = Vec::new();
+        for (k, &w) in self.weights.iter().enumerate() {
+            if w == 0.0 {
+                continue;
+            }
+            let v = values(k);
+            match groups.iter_mut().find(|(g, _)| same(g, &v)) {
+                Some((_, total)) => *total += w,
+                None => groups.push((v, w)),
+            }
+        }
+        let Some(&(mode, total)) = groups.iter().reduce(|a, b| if b.1 > a.1 { b } else { a }) else {
+            return u;
+        };
+        let mut mean = Control::<NU>::zeros();
+        for (k, &w) in self.weights.iter().enumerate() {
+            if w > 0.0 {
+                let v = values(k);
+                if same(&mode, &v) {
+                    mean += self.perturbations[k * h + t] * (w / total);
+                }
+            }
+        }
+        let mut out = u + mean;
+        for &i in &self.discrete {
+            out[i] = mode[i];
+        }
+        out
     }
 
     /// One control cycle from the observed `state`: up to `settings.iterations`

@@ -61,7 +61,10 @@ impl<const NX: usize> SceneCost<NX> {
     }
 
     /// The scene's collision check along the edge from `x` holding `u` for `dt`, at every
-    /// `collision_step` (the end point included; `end` is Γ(x, u, dt), already known).
+    /// `collision_step` (the end point included; `end` is Γ(x, u, dt), already known,
+    /// and checked first). The points along the edge come from [`System::walk_edge`], as
+    /// in the planners' check: for the learned pushing model one network pass for the
+    /// whole edge rather than one per point.
     #[inline]
     pub fn edge_valid<const NU: usize, S: System<NX, NU>>(
         &self,
@@ -75,7 +78,15 @@ impl<const NX: usize> SceneCost<NX> {
             return false;
         }
         let steps = (dt / self.scene.collision_step - 1e-9).ceil().max(1.0) as usize;
-        (1..steps).all(|k| self.scene.state_valid(system, &system.propagate(x, u, dt * k as f64 / steps as f64)))
+        if steps == 1 {
+            return true;
+        }
+        // The first steps − 1 points (the end is checked above).
+        let mut k = 0;
+        system.walk_edge(x, u, dt, steps, |p| {
+            k += 1;
+            k == steps || self.scene.state_valid(system, p)
+        })
     }
 
     /// The penalties that depend on a state alone: (bounds, clearance).
@@ -199,6 +210,65 @@ mod tests {
         let outside = State::<3>::new(6.5, 0.0, 0.0);
         let inside = State::<3>::new(5.5, -3.0, 0.0);
         assert!(cost.state_penalties(&car, &outside) > cost.state_penalties(&car, &inside) + 50.0);
+    }
+
+    #[test]
+    fn the_pushing_cost_is_the_pose_metric_with_the_stand_and_the_table_edge() {
+        let scene = crate::tests::shipped("push_table");
+        let SystemSpec::Pushing(p) = scene.system.clone() else { panic!("not a pushing scene") };
+        let cost = SceneCost::<3>::new(&scene, CostWeights::pushing()).unwrap();
+        let goal = *cost.goal();
+        assert_eq!(cost.terminal_cost(&p, &goal), 0.0);
+        // The goal term is the system's metric ‖Δxy‖ + 0.5·|Δθ|: the start is 1.05 m and
+        // a quarter turn away.
+        let start = scene.start_state::<3>();
+        let d = cost.goal_distance(&p, &start);
+        assert!((d - (1.05 + 0.5 * std::f64::consts::FRAC_PI_2)).abs() < 1e-6, "{d}");
+        assert_eq!(cost.terminal_cost(&p, &start), 30.0 * d);
+        // A push that ends inside the stand (centre (−0.05, −0.6), radius 0.08 + 0.05) is
+        // refused; so is one whose middle crosses it.
+        let push = Control::<3>::new(0.5, 0.0, 0.13); // the −x face: the box moves +x
+        let x = State::<3>::new(-0.15, -0.6, 0.0);
+        let end = p.propagate(&x, &push, 1.0);
+        assert!(end[0] > x[0] + 0.05, "{end}");
+        assert!(!cost.edge_valid(&p, &x, &push, 1.0, &end));
+        assert!(cost.step_cost(&p, &x, &push, 1.0, &end) > 1.0e6);
+        let far = State::<3>::new(-0.6, -0.6, 0.0);
+        let far_end = p.propagate(&far, &push, 1.0);
+        assert!(cost.edge_valid(&p, &far, &push, 1.0, &far_end));
+        // The clearance term grows towards the stand; the bounds term off the table.
+        let near = State::<3>::new(-0.05, -0.76, 0.0);
+        let clear = State::<3>::new(-0.6, -0.6, 0.0);
+        assert!(cost.state_penalties(&p, &near) > cost.state_penalties(&p, &clear) + 1.0);
+        let off = State::<3>::new(0.3, -0.2, 0.0);
+        assert!(!scene.state_valid(&p, &off));
+        assert!(cost.state_penalties(&p, &off) > cost.state_penalties(&p, &State::<3>::new(0.3, -0.4, 0.0)) + 1.0);
+    }
+
+    #[test]
+    fn the_edge_check_sees_the_points_the_scene_checks() {
+        // edge_valid walks the edge through System::walk_edge: the same points as checking
+        // every collision step by propagation.
+        let scene = car_scene();
+        let SystemSpec::KinematicCar(car) = scene.system.clone() else { panic!("not a car") };
+        let cost = SceneCost::<3>::new(&scene, CostWeights::car()).unwrap();
+        let mut r = aura_model::rng::stream(5, 0);
+        let steps = (1.0 / scene.collision_step - 1e-9).ceil() as usize;
+        let (mut valid, mut refused) = (0, 0);
+        for _ in 0..400 {
+            let x = car.sample_state(&mut r, &[-6.0, -6.0, 0.0], &[6.0, 6.0, 0.0]);
+            let u = car.sample_control(&mut r);
+            let end = car.propagate(&x, &u, 1.0);
+            let pointwise =
+                (1..=steps).all(|k| scene.state_valid(&car, &car.propagate(&x, &u, k as f64 / steps as f64)));
+            assert_eq!(cost.edge_valid(&car, &x, &u, 1.0, &end), pointwise, "{x} {u}");
+            if pointwise {
+                valid += 1
+            } else {
+                refused += 1
+            }
+        }
+        assert!(valid > 50 && refused > 20, "{valid} {refused}");
     }
 
     #[test]

@@ -91,6 +91,21 @@ impl CostWeights {
     pub fn double_integrator() -> Self {
         CostWeights { goal: 6.0, terminal: 40.0, ..CostWeights::car() }
     }
+
+    /// The pushing system's weights: the car's ([`CostWeights::car`]). The reference gives
+    /// no pushing cost, and the object's pose has the car's metric (‖Δxy‖ + 0.5·|Δθ|), so
+    /// the goal term is the same distance in the same units. Scale check against λ = 0.5:
+    /// one push moves the box about 0.056 m (the data's mean), so the terminal term of two
+    /// rollouts that differ by one good push differs by about 30 · 0.056 ≈ 1.7 ≈ 3.4 λ:
+    /// the weights favour the better rollouts clearly without collapsing onto one. The
+    /// clearance term (margin 0.10 m, softness 0.08 m) leaves lanes of 0.07 m on either
+    /// side of the stand of `push_table` (0.17 m between its inflated surface and the
+    /// table's edge) at a cost of 2–3 per step, about one push's worth of goal progress;
+    /// leaving the table is refused by the scene's collision check (10⁶) and sloped by the
+    /// bounds term.
+    pub fn pushing() -> Self {
+        CostWeights::car()
+    }
 }
 
 /// What one MPPI controller does.
@@ -130,6 +145,16 @@ pub struct MppiSettings {
     pub control_cost: f64,
     /// The rollout cost's weights.
     pub cost: CostWeights,
+    /// Which control components are discrete (a category such as the pushing face, whose
+    /// values the system's `clamp_control` snaps to): empty, or one flag per component.
+    /// A discrete component is sampled like the others (Gaussian, then snapped by the
+    /// clamp), but it takes no part in the control cost (uᵀΣ⁻¹ε of a category label
+    /// would favour the categories with small labels), and the update does not average
+    /// it: each step takes the discrete values with the largest total weight (the
+    /// weighted mode) and averages the continuous components over the rollouts that
+    /// share them. Empty (the default): every component continuous, the plain update.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub discrete: Vec<bool>,
 }
 
 fn one() -> usize {
@@ -176,6 +201,7 @@ impl MppiSettings {
             seed: 0,
             control_cost: 1.0,
             cost: CostWeights::car(),
+            discrete: Vec::new(),
         }
     }
 
@@ -192,6 +218,51 @@ impl MppiSettings {
             seed: 0,
             control_cost: 1.0,
             cost: CostWeights::double_integrator(),
+            discrete: Vec::new(),
+        }
+    }
+
+    /// MPPI for the learned pushing system (control (face, side, distance)): horizon 2,
+    /// 2048 samples and λ 0.5 are the paper's (`aura-reference.md`, Experiments); the
+    /// reference gives no σ, so ours:
+    ///
+    /// - side σ 0.16 and distance σ 0.026 m: 20% of each range (side ±0.4, distance
+    ///   0–0.13 m), the car's proportion (σ (0.23, 0.12) against ranges 1.15 and 0.6).
+    ///   0.026 m of pusher travel is about 0.4 of a mean push (the data's mean
+    ///   displacement 0.056 m for a mean travel of 0.065 m); 0.16 is a fifth of the
+    ///   side's range, whose ends turn the box by up to 28° a push.
+    /// - face σ 0.25, one face spacing. The face is sampled as nominal + N(0, σ²) and snapped to the nearest face by
+    ///   `Pushing::clamp_control`: from an inner face a rollout step tries a neighbour
+    ///   face with probability 0.55 (0.31 towards the nearer end face, 0.24 the other
+    ///   way) and the face two away with 0.07; from the end faces 0 and ¾ the next face
+    ///   with 0.24, two away 0.06 and three away 0.006 (about 13 of 2048 rollouts). So
+    ///   every face is tried every cycle, and the face does change in closed loop (the
+    ///   run from `push_table`'s start goes ¼, ½, ¼, 0, ¼). With a smaller σ
+    ///   the far faces drop out (σ 0.15 from an end face: 0.6% two faces away, 0.002%
+    ///   three away). The face is marked discrete ([`MppiSettings::discrete`]): the
+    ///   update takes the weighted mode of the faces and averages side and distance
+    ///   over the rollouts that push that face. The plain update averages the faces
+    ///   too, and the clamp snaps the average again: a mix of rollouts pushing
+    ///   different faces averages to a face, side and distance no rollout evaluated.
+    ///   Measured (noise-free closed loops from `push_table`'s start, 120 steps, seeds
+    ///   0–4, release build): discrete σ 0.25 reaches the goal 5/5 in 44–58 steps,
+    ///   discrete σ 0.15 4/5 in 53–92; the plain update 0/5 at σ 0.25, and at σ 0.15
+    ///   it executed a refused push (through the stand or off the table) in 5/5 within
+    ///   26 steps.
+    ///
+    /// One iteration per call (as the others); cost weights [`CostWeights::pushing`].
+    pub fn pushing(dt: f64) -> Self {
+        MppiSettings {
+            horizon: 2,
+            samples: 2048,
+            lambda: 0.5,
+            sigma: vec![0.25, 0.16, 0.026],
+            dt,
+            iterations: 1,
+            seed: 0,
+            control_cost: 1.0,
+            cost: CostWeights::pushing(),
+            discrete: vec![true, false, false],
         }
     }
 
@@ -201,6 +272,7 @@ impl MppiSettings {
         match name {
             "kinematic_car" => Some(MppiSettings::car(dt)),
             "double_integrator" => Some(MppiSettings::double_integrator(dt)),
+            "pushing" => Some(MppiSettings::pushing(dt)),
             _ => None,
         }
     }
@@ -241,6 +313,16 @@ impl MppiSettings {
         }
         for (i, &s) in self.sigma.iter().enumerate() {
             positive(&format!("sigma[{i}]"), s, "a perturbation standard deviation must be finite and > 0")?;
+        }
+        if !self.discrete.is_empty() && self.discrete.len() != self.sigma.len() {
+            return Err(SettingsError::new(
+                "discrete",
+                format!(
+                    "{} flags for {} control components: leave it empty or give one flag per component",
+                    self.discrete.len(),
+                    self.sigma.len()
+                ),
+            ));
         }
         positive("dt", self.dt, "the step duration (s) must be finite and > 0")?;
         if self.iterations == 0 {

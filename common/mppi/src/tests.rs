@@ -1,7 +1,7 @@
 //! The controller's tests: improvement over iterations, determinism across thread counts,
 //! closed loops that reach the goal without colliding, settings validation.
 use super::*;
-use aura_model::{Control, DoubleIntegrator, KinematicCar, Scene, State, System, SystemSpec};
+use aura_model::{Control, DoubleIntegrator, KinematicCar, Pushing, Scene, State, System, SystemSpec};
 use std::path::PathBuf;
 
 pub(crate) fn shipped(name: &str) -> Scene {
@@ -32,6 +32,11 @@ fn car_of(s: &Scene) -> KinematicCar {
 fn di_of(s: &Scene) -> DoubleIntegrator {
     let SystemSpec::DoubleIntegrator(d) = &s.system else { panic!("not a double integrator") };
     d.clone()
+}
+
+fn push_of(s: &Scene) -> Pushing {
+    let SystemSpec::Pushing(p) = &s.system else { panic!("not a pushing scene") };
+    p.clone()
 }
 
 /// How a closed loop went.
@@ -234,7 +239,11 @@ fn reference_settings_are_the_papers() {
     let d = MppiSettings::double_integrator(1.0);
     assert_eq!((d.horizon, d.samples, d.lambda, d.sigma.clone()), (5, 512, 2.0, vec![0.18; 3]));
     assert_eq!(MppiSettings::for_system("kinematic_car", 1.0), Some(c.clone()));
-    assert_eq!(MppiSettings::for_system("pushing", 1.0), None);
+    let p = MppiSettings::pushing(1.0);
+    assert_eq!((p.horizon, p.samples, p.lambda, p.sigma.len()), (2, 2048, 0.5, 3));
+    assert_eq!(MppiSettings::for_system("pushing", 1.0), Some(p.clone()));
+    assert_eq!(MppiSettings::for_system("unicycle", 1.0), None);
+    assert_eq!(p.validate(), Ok(()));
     assert_eq!(c.validate(), Ok(()));
     assert_eq!(d.validate(), Ok(()));
 }
@@ -261,6 +270,7 @@ fn bad_settings_are_refused_with_the_field_and_the_reason() {
     assert_eq!(field(|s| s.sigma[1] = -0.1).field, "sigma[1]");
     assert_eq!(field(|s| s.dt = f64::INFINITY).field, "dt");
     assert_eq!(field(|s| s.iterations = 0).field, "iterations");
+    assert_eq!(field(|s| s.discrete = vec![true]).field, "discrete");
     assert_eq!(field(|s| s.control_cost = -1.0).field, "control_cost");
     assert_eq!(field(|s| s.cost.bounds = f64::NAN).field, "cost.bounds");
     assert_eq!(field(|s| s.cost.clearance_softness = 0.0).field, "cost.clearance_softness");
@@ -301,4 +311,37 @@ fn settings_read_from_toml_like_data_with_defaults() {
     let bad = json.replace("\"dt\"", "\"step\"");
     let e = serde_json::from_str::<MppiSettings>(&bad).unwrap_err().to_string();
     assert!(e.contains("unknown field `step`"), "{e}");
+}
+
+/// `push_table` as shipped: the box at (−0.6, −0.6, 0), the goal (0.45, −0.6, π/2) 1.05 m
+/// away beyond the stand at (−0.05, −0.6), which lies on the straight line.
+#[test]
+fn mppi_pushes_the_box_towards_the_goal_and_changes_face() {
+    let scene = shipped("push_table");
+    let p = push_of(&scene);
+    let settings = MppiSettings::pushing(scene.control_duration);
+    let cost = SceneCost::<3>::new(&scene, settings.cost).unwrap();
+    let steps = 6;
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| closed_loop(&p, &scene, settings.clone(), steps))
+    };
+    let (one, two) = (run(1), run(2));
+    assert_eq!(one.controls, two.controls, "controls differ between 1 and 2 threads");
+    assert_eq!(one.collided, None, "collided at step {:?}", one.collided);
+    let d: Vec<f64> = one.states.iter().map(|x| cost.goal_distance(&p, x)).collect();
+    eprintln!("goal distances {d:?}\ncontrols {:?}", one.controls);
+    assert_eq!(d.len(), steps + 1);
+    // Released at rest (face 0 pushes towards −x, away from the goal), MPPI finds the
+    // faces that push the box towards the goal and turn it: at least a third of the way
+    // in six pushes (1.84 → 0.90 in release runs), never moving away by more than a
+    // little on one push.
+    assert!(d[steps] < 0.67 * d[0], "{d:?}");
+    for w in d.windows(2) {
+        assert!(w[1] < w[0] + 0.02, "{d:?}");
+    }
+    let mut faces: Vec<f64> = one.controls.iter().map(|u| u[0]).collect();
+    assert!(faces.iter().all(|f| aura_model::pushing::FACES.contains(f)), "{faces:?}");
+    faces.dedup();
+    assert!(faces.len() >= 2, "the face never changed: {faces:?}");
 }
