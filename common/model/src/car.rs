@@ -79,7 +79,8 @@ impl SceneModel for KinematicCar {
     fn from_sections(c: &Checker, s: &mut Sections<Self>, _dt: f64) -> Result<(Self, NoiseSpec), SceneError> {
         let d = &s.dynamics;
         let car = KinematicCar {
-            wheelbase: c.scale("dynamics.wheelbase", d.wheelbase.ok_or_else(|| c.err("dynamics.wheelbase", "missing"))?)?,
+            wheelbase: c
+                .scale("dynamics.wheelbase", d.wheelbase.ok_or_else(|| c.err("dynamics.wheelbase", "missing"))?)?,
             speed: c.range("dynamics.speed", d.speed)?,
             steering: c.range("dynamics.steering", d.steering)?,
             position_weight: c.scale("metric.position_weight", s.metric.position_weight)?,

@@ -157,7 +157,8 @@ impl SceneModel for Pushing {
     /// Loads the model, and keeps the control ranges within those it was trained on.
     fn from_sections(c: &Checker, s: &mut Sections<Self>, dt: f64) -> Result<(Self, NoiseSpec), SceneError> {
         let d = &mut s.dynamics;
-        let rel = d.model.as_deref().ok_or_else(|| c.err("dynamics.model", "missing (the learned model's weight file)"))?;
+        let rel =
+            d.model.as_deref().ok_or_else(|| c.err("dynamics.model", "missing (the learned model's weight file)"))?;
         let path = c.file().parent().unwrap_or(Path::new(".")).join(rel);
         let mlp = Mlp::load(&path).map_err(|e| c.err("dynamics.model", e.to_string()))?;
         if (mlp.inputs(), mlp.outputs()) != (3, 3) {

@@ -6,8 +6,8 @@ use crate::car::KinematicCar;
 use crate::double_integrator::DoubleIntegrator;
 use crate::pushing::Pushing;
 use crate::scene::model::{parse_as, section_keys, NoiseSpec, SceneModel};
-use crate::scene::{RawScene, SceneError};
 use crate::scene::validate::Checker;
+use crate::scene::{RawScene, SceneError};
 use crate::system::System;
 
 /// Code generic over a system: [`SystemSpec::visit`] calls it with the concrete model, so
