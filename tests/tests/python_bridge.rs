@@ -357,3 +357,36 @@ fn a_lockstep_pushing_run_on_mujoco_reaches_the_goal_repeatably() {
     );
     assert!((error - builtin_error).abs() > 1e-3, "tracking errors: MuJoCo {error}, built-in {builtin_error}");
 }
+
+/// `aura experiment tracking --environment mujoco`: the controls execute in MuJoCo (the
+/// plant server), so open loop misses the reference by the model's mismatch with the
+/// simulator, not by Gaussian noise; AURA's recovery controls cut that error; two runs give
+/// the same files.
+#[test]
+fn the_tracking_experiment_runs_on_the_mujoco_car() {
+    if python().is_none() {
+        return;
+    }
+    let tmp = Scratch::new("tracking-mujoco");
+    let run = |out: &Path| {
+        let o = Command::new(aura_tool())
+            .args(["experiment", "tracking", "--system", "car", "--environment", "mujoco", "--trials", "6"])
+            .args(["--samples", "500", "--seed", "0", "--out"])
+            .arg(out)
+            .current_dir(repo())
+            .output()
+            .expect("aura runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let s: Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+        s
+    };
+    let s = run(&tmp.0.join("a"));
+    assert_eq!(s["settings"]["environment"], "mujoco", "{s}");
+    let (aura, open) = (s["aura_mean_error"].as_f64().unwrap(), s["open_loop_mean_error"].as_f64().unwrap());
+    assert!(open > 0.005, "MuJoCo's car misses the kinematic reference by more than millimetres: {open}");
+    assert!(aura < 0.8 * open, "recovery controls cut the mismatch: AURA {aura} vs open loop {open}");
+    assert_eq!(s["paper"]["open_loop_mean_error"], 0.0894, "the paper's MuJoCo row");
+    run(&tmp.0.join("b"));
+    let trials = |d: &str| std::fs::read_to_string(tmp.0.join(d).join("trials.csv")).unwrap();
+    assert_eq!(trials("a"), trials("b"), "MuJoCo and the optimiser are deterministic");
+}

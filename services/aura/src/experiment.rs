@@ -3,7 +3,7 @@
 //! (aura_experiments::harness); tracking drives the optimiser directly.
 use crate::experiment_harness::{self, HarnessArgs};
 use anyhow::{bail, Context, Result};
-use aura_experiments::tracking::{self, TrackingConfig};
+use aura_experiments::tracking::{self, Environment, TrackingConfig};
 use aura_model::{Scene, SystemInfo};
 use aura_optimise::AdamSettings;
 use clap::{Args, Subcommand};
@@ -53,9 +53,14 @@ pub struct TrackingArgs {
     /// Output directory (created if missing).
     #[arg(long)]
     pub out: PathBuf,
-    /// Scene file; by default config/scenes/car_two_routes.toml or di_boxes.toml.
+    /// Scene file; by default the system's example scene (config/scenes/).
     #[arg(long)]
     pub scene: Option<PathBuf>,
+    /// Where the controls execute: `gaussian` (the nominal model + the scene's noise, the
+    /// paper's Gaussian rows) or `mujoco` (services/mujoco/plant_server.py in the repository's
+    /// .venv: the car and pushing systems; the MuJoCo rows).
+    #[arg(long, value_parser = ["gaussian", "mujoco"], default_value = "gaussian")]
+    pub environment: String,
     /// b: states sampled around each predicted state.
     #[arg(long, default_value_t = 5000)]
     pub samples: usize,
@@ -101,6 +106,20 @@ pub(crate) fn resolve_scene(given: Option<&Path>, default: &str) -> Result<Scene
     Ok(Scene::load(&path)?)
 }
 
+/// The MuJoCo plant server and the Python that runs it: in the working directory's
+/// repository, else in the one this binary was built from.
+fn mujoco_plant() -> Result<Environment> {
+    let root = [PathBuf::from("."), Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")]
+        .into_iter()
+        .find(|r| r.join("services/mujoco/plant_server.py").exists())
+        .context("services/mujoco/plant_server.py not found (run from the repository)")?;
+    let python = root.join(".venv/bin/python");
+    if !python.exists() {
+        bail!("{} is missing: deploy/python-env.sh creates it (MuJoCo and iceoryx2 from PyPI)", python.display());
+    }
+    Ok(Environment::Mujoco { python, server: root.join("services/mujoco/plant_server.py") })
+}
+
 fn run_tracking(a: TrackingArgs) -> Result<ExitCode> {
     let scene = resolve_scene(a.scene.as_deref(), a.system.example_scene)?;
     if scene.system.name() != a.system.name {
@@ -110,7 +129,12 @@ fn run_tracking(a: TrackingArgs) -> Result<ExitCode> {
         bail!("--sample-sigma-scale must be finite and >= 0, got {}", a.sample_sigma_scale);
     }
     let sample_sigma = scene.noise_sigma.iter().map(|s| s * a.sample_sigma_scale).collect();
+    let environment = match a.environment.as_str() {
+        "mujoco" => mujoco_plant()?,
+        _ => Environment::Gaussian,
+    };
     let config = TrackingConfig {
+        environment,
         trials: a.trials,
         steps: a.steps,
         samples: a.samples,
@@ -124,7 +148,7 @@ fn run_tracking(a: TrackingArgs) -> Result<ExitCode> {
             .expect("a valid template")
             .progress_chars("=> "),
     );
-    bar.set_prefix(format!("tracking {}", a.system.option));
+    bar.set_prefix(format!("tracking {} ({})", a.system.option, a.environment));
     let start = Instant::now();
     let s = tracking::run(&config, &|| bar.inc(1)).context("the tracking experiment failed")?;
     bar.finish_and_clear();
@@ -158,6 +182,7 @@ mod tests {
 
     fn args(system: &'static SystemInfo, scene: Option<PathBuf>, out: PathBuf) -> TrackingArgs {
         TrackingArgs {
+            environment: "gaussian".into(),
             system,
             trials: 2,
             seed: 1,

@@ -16,6 +16,7 @@
 //! is reported beside it. Step errors are averaged over steps 1..=T (the start is exact).
 
 mod output;
+mod plant;
 mod reference;
 mod trial;
 
@@ -27,12 +28,15 @@ use rayon::prelude::*;
 use serde::Serialize;
 use std::path::PathBuf;
 
+pub use plant::Environment;
 pub use trial::Trial;
 
 /// What to run.
 #[derive(Debug, Clone)]
 pub struct TrackingConfig {
     pub scene: Scene,
+    /// Where the controls execute: the nominal model + Gaussian noise, or MuJoCo.
+    pub environment: Environment,
     pub trials: usize,
     pub seed: u64,
     /// Controls per reference trajectory (10 in the paper).
@@ -53,6 +57,7 @@ impl TrackingConfig {
     pub fn paper(scene: Scene, trials: usize, seed: u64, out_dir: PathBuf) -> Self {
         TrackingConfig {
             scene,
+            environment: Environment::Gaussian,
             trials,
             seed,
             steps: 10,
@@ -74,6 +79,8 @@ pub enum TrackingError {
     Config(String),
     #[error("trial {trial}: no valid reference trajectory of {steps} steps found in scene `{scene}` after {attempts} attempts")]
     NoReference { trial: usize, steps: usize, scene: String, attempts: usize },
+    #[error("{0}")]
+    Plant(String),
     #[error("cannot write {}: {source}", path.display())]
     Io { path: PathBuf, source: std::io::Error },
 }
@@ -81,6 +88,8 @@ pub enum TrackingError {
 /// The settings a result was obtained with (written next to it).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TrackingSettings {
+    /// `gaussian` or `mujoco` ([`Environment::name`]).
+    pub environment: String,
     pub control_duration: f64,
     pub noise_sigma: Vec<f64>,
     pub sample_sigma: Vec<f64>,
@@ -204,13 +213,14 @@ where
     let trials: Vec<Trial<NX, NU>> = (0..config.trials)
         .into_par_iter()
         .map(|t| {
-            let r = trial::run_trial(&optimiser, &oracle, scene, config.steps, config.seed, t);
+            let r = trial::run_trial(&optimiser, &oracle, scene, &config.environment, config.steps, config.seed, t);
             progress();
             r
         })
         .collect::<Result<_, _>>()?;
 
     let settings = TrackingSettings {
+        environment: config.environment.name().into(),
         control_duration: scene.control_duration,
         noise_sigma: scene.noise_sigma.clone(),
         sample_sigma,
@@ -273,7 +283,7 @@ fn summarise<const NX: usize, const NU: usize>(
             open_loop_mean_error: (0..steps).map(|k| step_mean(|t| &t.open_loop_error, k)).collect(),
             oracle_mean_error: (0..steps).map(|k| step_mean(|t| &t.oracle_error, k)).collect(),
         },
-        paper: paper_row(system),
+        paper: paper_row(system, &settings.environment),
         rows: ["aura", "open-loop"]
             .into_iter()
             .zip([mean(&aura), mean(&open)])
@@ -305,12 +315,14 @@ fn harness_row(system: &str, scene: &str, strategy: &str, error: f64, s: &Tracki
     }
 }
 
-/// The paper's Gaussian-noise rows.
-fn paper_row(system: &str) -> Option<PaperRow> {
-    let (a, o) = match system {
-        "kinematic_car" => (0.0188, 0.0689),
-        "double_integrator" => (0.0048, 0.0130),
-        "pushing" => (0.0515, 0.0744),
+/// The paper's row for the system in the environment (its Gaussian-noise and MuJoCo rows).
+fn paper_row(system: &str, environment: &str) -> Option<PaperRow> {
+    let (a, o) = match (system, environment) {
+        ("kinematic_car", "gaussian") => (0.0188, 0.0689),
+        ("double_integrator", "gaussian") => (0.0048, 0.0130),
+        ("pushing", "gaussian") => (0.0515, 0.0744),
+        ("kinematic_car", "mujoco") => (0.0475, 0.0894),
+        ("pushing", "mujoco") => (0.1051, 0.1495),
         _ => return None,
     };
     Some(PaperRow { aura_mean_error: a, open_loop_mean_error: o, reduction_percent: 100.0 * (1.0 - a / o) })

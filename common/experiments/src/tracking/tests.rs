@@ -61,7 +61,7 @@ fn references_are_valid_and_errors_start_from_an_exact_first_step() {
         OptimiserSettings::paper(sc.noise_sigma.clone(), sc.control_duration),
     )
     .unwrap();
-    let t = trial::run_trial(&opt, &opt, &sc, cfg.steps, cfg.seed, 0).unwrap();
+    let t = trial::run_trial(&opt, &opt, &sc, &Environment::Gaussian, cfg.steps, cfg.seed, 0).unwrap();
     assert_eq!((t.reference.len(), t.nominal.len(), t.aura.len()), (5, 4, 4));
     for k in 0..4 {
         assert!(aura_optimise::edge_valid(car, &sc.world, &t.reference[k], &t.nominal[k], 1.0, sc.collision_step));

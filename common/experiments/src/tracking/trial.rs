@@ -1,4 +1,5 @@
 //! One trial: a reference, its open-loop execution and AURA's, under the same noise.
+use super::plant::{Environment, GaussianPlant, MujocoPlant, Plant};
 use super::reference::{random_reference, ATTEMPTS};
 use super::TrackingError;
 use aura_model::{rng, Control, Scene, State, System};
@@ -52,10 +53,12 @@ fn optimiser_seed(seed: u64, t: usize, step: usize) -> u64 {
     z ^ (z >> 31)
 }
 
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn run_trial<const NX: usize, const NU: usize, S, L>(
     opt: &RecoveryOptimiser<NX, NU, S, L>,
     oracle: &RecoveryOptimiser<NX, NU, S, L>,
     scene: &Scene,
+    environment: &Environment,
     steps: usize,
     seed: u64,
     t: usize,
@@ -69,60 +72,79 @@ where
     let (ref_stream, noise_stream) = streams(t);
     let (xs, us) = random_reference(sys, scene, steps, &mut rng::stream(seed, ref_stream))
         .ok_or_else(|| TrackingError::NoReference { trial: t, steps, scene: scene.name.clone(), attempts: ATTEMPTS })?;
-    // One noise draw per control interval, shared by both methods.
-    let sigma = scene.noise_sigma_state::<NX>();
-    let mut nr = rng::stream(seed, noise_stream);
-    let noise: Vec<State<NX>> =
-        (0..steps).map(|_| sigma.component_mul(&State::<NX>::from_fn(|_, _| StandardNormal.sample(&mut nr)))).collect();
+    let mut plant: Box<dyn Plant<NX, NU>> = match environment {
+        Environment::Gaussian => {
+            // One noise draw per control interval, shared by every method.
+            let sigma = scene.noise_sigma_state::<NX>();
+            let mut nr = rng::stream(seed, noise_stream);
+            let noise = (0..steps)
+                .map(|_| sigma.component_mul(&State::<NX>::from_fn(|_, _| StandardNormal.sample(&mut nr))))
+                .collect();
+            Box::new(GaussianPlant { system: sys, dt, noise, x: xs[0] })
+        }
+        Environment::Mujoco { python, server } => Box::new(MujocoPlant::start(python, server, scene)?),
+    };
     let valid = |x: &State<NX>, u: &Control<NU>| edge_valid(sys, &scene.world, x, u, dt, scene.collision_step);
+    let child = |k: usize| Child { state: xs[k + 2], control: us[k + 1] };
 
-    let mut open = xs[0];
-    let mut cur = xs[0];
-    let mut orc = xs[0];
-    let mut u_orc = us[0];
+    // Open loop: the nominal controls.
+    let mut open_loop = Vec::with_capacity(steps);
+    plant.reset(&xs[0])?;
+    for u in &us {
+        open_loop.push(plant.step(u, open_loop.len())?);
+    }
+    // AURA: while u_exec runs, optimise from around its predicted end towards the
+    // reference's next state; then choose from the observed state.
+    let mut cur = plant.reset(&xs[0])?;
     let mut u_exec = us[0];
-    let mut tr = Trial {
+    let (mut aura, mut aura_controls, mut optimised) = (Vec::new(), vec![u_exec], Vec::new());
+    for k in 0..steps {
+        let predicted = sys.propagate(&cur, &u_exec, dt);
+        let cand = if k + 1 < steps {
+            Some(opt.optimise(&predicted, &[child(k)], optimiser_seed(seed, t, k), None)?)
+        } else {
+            None
+        };
+        cur = plant.step(&u_exec, k)?;
+        if let Some(cand) = cand {
+            let choice = choose_control(sys, loss, dt, &cand, 0, &child(k), &cur, valid)?;
+            u_exec = choice.control;
+            aura_controls.push(u_exec);
+            optimised.push(matches!(choice.source, ChoiceSource::Optimised { .. }));
+        }
+        aura.push(cur);
+    }
+    // The oracle: every control optimised from the observed state itself.
+    plant.reset(&xs[0])?;
+    let mut u_orc = us[0];
+    let mut oracle_error = Vec::with_capacity(steps);
+    for k in 0..steps {
+        let orc = plant.step(&u_orc, k)?;
+        if k + 1 < steps {
+            let cand = oracle.optimise_samples(vec![orc], &[child(k)], None)?;
+            u_orc = choose_control(sys, loss, dt, &cand, 0, &child(k), &orc, valid)?.control;
+        }
+        oracle_error.push(loss.distance(&orc, &xs[k + 1]));
+    }
+    let errors = |path: &[State<NX>]| -> (Vec<f64>, Vec<f64>) {
+        path.iter()
+            .zip(&xs[1..])
+            .map(|(x, target)| (loss.distance(x, target), sys.difference(x, target).norm()))
+            .unzip()
+    };
+    let (open_loop_error, open_loop_error_euclidean) = errors(&open_loop);
+    let (aura_error, aura_error_euclidean) = errors(&aura);
+    Ok(Trial {
         reference: xs.clone(),
         nominal: us.clone(),
-        open_loop: Vec::with_capacity(steps),
-        aura: Vec::with_capacity(steps),
-        aura_controls: vec![u_exec],
-        optimised: Vec::with_capacity(steps - 1),
-        open_loop_error: Vec::with_capacity(steps),
-        aura_error: Vec::with_capacity(steps),
-        open_loop_error_euclidean: Vec::with_capacity(steps),
-        aura_error_euclidean: Vec::with_capacity(steps),
-        oracle_error: Vec::with_capacity(steps),
-    };
-    for k in 0..steps {
-        open = sys.normalize(sys.propagate(&open, &us[k], dt) + noise[k]);
-        // AURA: while u_exec runs, optimise from around its predicted end towards the
-        // reference's next state; then choose from the observed state.
-        let predicted = sys.propagate(&cur, &u_exec, dt);
-        let observed = sys.normalize(predicted + noise[k]);
-        if k + 1 < steps {
-            let child = Child { state: xs[k + 2], control: us[k + 1] };
-            let cand = opt.optimise(&predicted, &[child], optimiser_seed(seed, t, k), None)?;
-            let choice = choose_control(sys, loss, dt, &cand, 0, &child, &observed, valid)?;
-            u_exec = choice.control;
-            tr.aura_controls.push(u_exec);
-            tr.optimised.push(matches!(choice.source, ChoiceSource::Optimised { .. }));
-        }
-        cur = observed;
-        orc = sys.normalize(sys.propagate(&orc, &u_orc, dt) + noise[k]);
-        if k + 1 < steps {
-            let child = Child { state: xs[k + 2], control: us[k + 1] };
-            let cand = oracle.optimise_samples(vec![orc], &[child], None)?;
-            u_orc = choose_control(sys, loss, dt, &cand, 0, &child, &orc, valid)?.control;
-        }
-        tr.oracle_error.push(loss.distance(&orc, &xs[k + 1]));
-        let target = &xs[k + 1];
-        tr.open_loop_error.push(loss.distance(&open, target));
-        tr.aura_error.push(loss.distance(&cur, target));
-        tr.open_loop_error_euclidean.push(sys.difference(&open, target).norm());
-        tr.aura_error_euclidean.push(sys.difference(&cur, target).norm());
-        tr.open_loop.push(open);
-        tr.aura.push(cur);
-    }
-    Ok(tr)
+        open_loop,
+        aura,
+        aura_controls,
+        optimised,
+        open_loop_error,
+        aura_error,
+        open_loop_error_euclidean,
+        aura_error_euclidean,
+        oracle_error,
+    })
 }

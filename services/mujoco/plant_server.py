@@ -1,0 +1,90 @@
+#!/bin/sh
+# Started as a program, this file re-runs itself with the repository's .venv python (the
+# line below is a shell command to sh and a string to Python).
+''''exec "$(dirname "$0")/../../.venv/bin/python" "$0" "$@" # '''
+
+# The MuJoCo plant of the tracking experiment (`aura experiment tracking --environment
+# mujoco`): the same simulations as the bridges (car_bridge.Plant, push_bridge.Plant), driven
+# over stdin/stdout instead of the bus, because a trial puts the plant back at its start
+# for each method. One JSON object per line each way:
+#
+#   {"reset": [x, ...]}                 -> {"state": [...]}   the plant at rest at x
+#   {"apply": [u, ...], "seconds": dt}  -> {"state": [...]}   one control interval
+#
+# Anything else, or a failure, answers {"error": "..."} and exits 1. End of input exits 0.
+#
+#   plant_server.py --scene-json SCENE.json
+
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+def make_plant(scene: dict):
+    """The bridge's plant for the scene's system, and how to put it at a state."""
+    system = scene["system"]
+    if system == "kinematic_car":
+        import car_bridge
+
+        plant = car_bridge.Plant(scene["start"])
+
+        def reset(x):
+            plant.car.place(*x)
+            plant.steer = 0.0
+
+        return plant, reset, 2
+    if system == "pushing":
+        import push_bridge
+        import push_scene
+
+        plant = push_bridge.Plant(scene)
+
+        def reset(x):
+            push_scene.place_box(plant.model, plant.data, *x)
+
+        return plant, reset, 3
+    raise ValueError(f"no MuJoCo plant for the system `{system}` (kinematic_car and pushing have one)")
+
+
+def numbers(value, n: int, what: str) -> list[float]:
+    if not isinstance(value, list) or len(value) != n or not all(isinstance(v, (int, float)) for v in value):
+        raise ValueError(f"{what} must be a list of {n} numbers, got {value!r}")
+    return [float(v) for v in value]
+
+
+def serve(scene: dict, lines, out) -> int:
+    plant, reset, nu = make_plant(scene)
+    nx = len(scene["start"])
+    for line in lines:
+        if not line.strip():
+            continue
+        try:
+            request = json.loads(line)
+            if "reset" in request:
+                reset(numbers(request["reset"], nx, "reset"))
+            elif "apply" in request:
+                seconds = float(request.get("seconds", scene["control_duration"]))
+                plant.apply(numbers(request["apply"], nu, "apply"), seconds)
+            else:
+                raise ValueError(f"unknown request {line.strip()!r}: expected `reset` or `apply`")
+            out.write(json.dumps({"state": plant.state()}) + "\n")
+            out.flush()
+        except Exception as e:  # answered, then fatal: the caller names it
+            out.write(json.dumps({"error": f"{type(e).__name__}: {e}"}) + "\n")
+            out.flush()
+            return 1
+    return 0
+
+
+def main(argv: list[str]) -> int:
+    if len(argv) != 2 or argv[0] != "--scene-json":
+        print("usage: plant_server.py --scene-json SCENE.json", file=sys.stderr)
+        return 2
+    scene = json.loads(Path(argv[1]).read_text())
+    return serve(scene, sys.stdin, sys.stdout)
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
