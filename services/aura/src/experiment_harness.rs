@@ -27,7 +27,7 @@ pub struct HarnessArgs {
     /// The paper's sweep points and trial counts (hours on 2 cores).
     #[arg(long)]
     pub paper: bool,
-    /// Only these systems (car, double-integrator); repeatable.
+    /// Only these systems (car, double-integrator, pushing); repeatable.
     #[arg(long = "system")]
     pub systems: Vec<String>,
     /// Only these planners (sst, ao-rrt, ao-est); repeatable. Wall time uses the first

@@ -63,8 +63,8 @@ pub struct HarnessConfig {
     pub time_scale: f64,
     /// The paper's sweep points (and, unless `trials` says otherwise, trial counts).
     pub paper: bool,
-    /// Filters: option names of systems (`car`, `double-integrator`), planners, strategies;
-    /// empty = all.
+    /// Filters: option names of systems (`car`, `double-integrator`, `pushing`), planners,
+    /// strategies; empty = all.
     pub systems: Vec<String>,
     pub planners: Vec<String>,
     pub strategies: Vec<String>,

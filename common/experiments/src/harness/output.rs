@@ -1,5 +1,6 @@
 //! The experiment's summary files, all from trials.csv: summary.json (rows and checks),
 //! summary.md (the table, the settings, the paper's figures beside ours) and the pictures.
+use super::cells::{SystemSetup, SYSTEMS};
 use super::record::TrialRow;
 use super::summarise::{Check, SummaryRow};
 use super::{Experiment, HarnessError};
@@ -7,12 +8,27 @@ use aura_plot::{BarChart, Bars, HeatMap, LineChart, Series, PALETTE};
 use std::fmt::Write;
 use std::path::Path;
 
-/// What the paper reports for each experiment (aura-reference.md, Experiments).
-fn paper_claim(e: Experiment) -> &'static str {
+/// What the paper reports for each experiment (aura-reference.md, Experiments), with the
+/// per-system settings from [`SYSTEMS`].
+fn paper_claim(e: Experiment) -> String {
+    let each = |f: &dyn Fn(&SystemSetup) -> String| -> String {
+        SYSTEMS.iter().map(|s| format!("{} {}", s.label, f(s))).collect::<Vec<_>>().join(", ")
+    };
+    let secs = |t: f64| format!("{t} s");
     match e {
-        Experiment::Cost => "AURA's executed cost is lower than the vanilla planner's at every T_init; on the car, AURA with 5 s ≈ vanilla with 30 s (noise-free, path-length cost, 50–100 trials).",
-        Experiment::WallTime => "AURA has the lowest task wall time against restart replanning and MPPI, up to 50% less (T_init car 5 s, double integrator 10 s; 1 s of replanning per control; restart thresholds car 0.02, double integrator 0.1; ≤ 200 steps, ≤ 300 s).",
-        Experiment::Hyperparameters => "Wall time grows with T_init; the best Δt is about 1 s (car, AO-RRT, 10 trials, a short narrow passage and a longer wide route).",
+        Experiment::Cost => format!(
+            "AURA's executed cost is lower than the vanilla planner's at every T_init (sweeps {}); on the car, AURA with 5 s ≈ vanilla with 30 s (noise-free, path-length cost, 50–100 trials).",
+            each(&|s| {
+                let p = s.t_init_sweep_paper;
+                format!("[{}…{}] s", p[0], p[p.len() - 1])
+            })
+        ),
+        Experiment::WallTime => format!(
+            "AURA has the lowest task wall time against restart replanning and MPPI, up to 50% less (T_init {}; 1 s of replanning per control; restart thresholds {}; ≤ 200 steps, ≤ 300 s).",
+            each(&|s| secs(s.t_init_wall_time)),
+            each(&|s| s.tracking_threshold.to_string())
+        ),
+        Experiment::Hyperparameters => "Wall time grows with T_init; the best Δt is about 1 s (car, AO-RRT, 10 trials, a short narrow passage and a longer wide route).".into(),
     }
 }
 

@@ -145,7 +145,8 @@ fn cost_checks(rows: &[SummaryRow]) -> Vec<Check> {
             pairs.push((r.scenario.clone(), r.planner.clone()));
         }
     }
-    // The car's: AURA at the smallest T_init no worse than vanilla at the largest.
+    // Where the paper claims it (the car): AURA at the smallest T_init no worse than
+    // vanilla at the largest.
     for (scenario, planner) in pairs {
         let of = |s: &str| -> Vec<&SummaryRow> {
             rows.iter().filter(|r| r.scenario == scenario && r.planner == planner && r.strategy == s).collect()
@@ -154,7 +155,8 @@ fn cost_checks(rows: &[SummaryRow]) -> Vec<Check> {
         let lo = aura.iter().min_by(|a, b| a.t_init_s.total_cmp(&b.t_init_s));
         let hi = vanilla.iter().max_by(|a, b| a.t_init_s.total_cmp(&b.t_init_s));
         if let (Some(lo), Some(hi)) = (lo, hi) {
-            if lo.system == "kinematic_car" && lo.t_init_s < hi.t_init_s {
+            let claimed = super::cells::setup_of(&lo.system).is_some_and(|s| s.small_t_init_claim);
+            if claimed && lo.t_init_s < hi.t_init_s {
                 out.push(Check {
                     claim: format!(
                         "{} {}: AURA at T_init {} s no worse than vanilla at {} s",
