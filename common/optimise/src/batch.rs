@@ -60,7 +60,12 @@ impl<const NX: usize, const NU: usize> Candidates<NX, NU> {
 
 /// Below this many rows a chunk is not worth a rayon task.
 const MIN_CHUNK_ROWS: usize = 64;
-/// Chunks per thread: a few, so that a thread slowed by other work is helped out.
+/// Chunks per thread: a few, so that a thread slowed by other work is helped out. Not
+/// under a deadline: there every chunk descends until the deadline, so a chunk that
+/// waits for a thread would start after it and get a single step (measured on the
+/// pushing model, b = 1000 × 8 children at a 0.2 s budget: half the rows had one step,
+/// and that step and the final scoring ran past the deadline); one chunk per thread
+/// then, all descending side by side.
 const CHUNKS_PER_THREAD: usize = 2;
 
 /// Paper Alg. 3 for a system `S` and a loss `L`, with validated settings.
@@ -157,7 +162,8 @@ where
         let mut controls = vec![Control::<NU>::zeros(); rows];
         let mut errors = vec![f64::INFINITY; rows];
         let threads = rayon::current_num_threads().max(1);
-        let chunk = rows.div_ceil(threads * CHUNKS_PER_THREAD).max(MIN_CHUNK_ROWS);
+        let per_thread = if until.deadline.is_some() { 1 } else { CHUNKS_PER_THREAD };
+        let chunk = rows.div_ceil(threads * per_thread).max(MIN_CHUNK_ROWS);
         let iterations = controls
             .par_chunks_mut(chunk)
             .zip(errors.par_chunks_mut(chunk))
@@ -234,18 +240,20 @@ where
                 break;
             }
         }
-        // The last update is scored too, so every completed step can be the best.
-        let (mut s, mut j) = (first / c, first % c);
+        // The last update is scored too, so every completed step can be the best (a
+        // learned model in one pass: row by row it cost more than a descent step).
+        if S::BATCHED {
+            sys.propagate_batch(&xs, &u, dt, &mut ends);
+        } else {
+            for i in 0..n {
+                ends[i] = sys.propagate(&xs[i], &u[i], dt);
+            }
+        }
         for i in 0..n {
-            let l = self.loss.value(&sys.propagate(&samples[s], &u[i], dt), &children[j].state);
+            let l = self.loss.value(&ends[i], &targets[i]);
             if l < best_l[i] {
                 best_l[i] = l;
                 best_u[i] = u[i];
-            }
-            j += 1;
-            if j == c {
-                j = 0;
-                s += 1;
             }
         }
         done
