@@ -1,7 +1,7 @@
 //! The experiment harness end to end: a `--trials 1` smoke run of each experiment on the
-//! real runtime (test-sized scenarios, a fast clock), a resume that runs only the missing
-//! trials and leaves the finished ones as they were, and summaries that the raw CSV
-//! reproduces.
+//! real runtime (test-sized scenarios, a fast clock) and of one pushing cell, a resume
+//! that runs only the missing trials and leaves the finished ones as they were, and
+//! summaries that the raw CSV reproduces.
 use aura_tests::*;
 use std::path::Path;
 use std::process::Command;
@@ -140,6 +140,25 @@ fn the_wall_time_experiment_runs_every_strategy_once_on_paired_seeds() {
     assert!(out.join("wall_time.svg").is_file());
     let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(md.contains("| kinematic_car | sst | mppi |"), "{md}");
+}
+
+#[test]
+fn a_pushing_cost_cell_runs_on_the_learned_model() {
+    // One trial of one pushing cell (test-sized scenario, T_init 4 s at 20× real time).
+    let tmp = Scratch::new("harness-push");
+    let out = tmp.0.join("cost");
+    experiment(&["cost", "--system", "pushing", "--planner", "sst", "--t-init", "4", "--trials", "1"], &out);
+    assert_eq!(column(&out, "cell"), ["push_gaussian-sst-aura-t4-dt1"]);
+    assert_eq!(column(&out, "system"), ["pushing"]);
+    assert_eq!(column(&out, "noise_scale"), ["0"]);
+    let first: f64 = column(&out, "first_plan_cost")[0].parse().unwrap();
+    assert!(first.is_finite() && first > 1.0, "the first plan crosses the table: {first}");
+    let summary = json(&out.join("summary.json"));
+    let rows = summary["rows"].as_array().unwrap();
+    assert_eq!(rows.iter().map(|r| r["strategy"].as_str().unwrap()).collect::<Vec<_>>(), ["vanilla", "aura"]);
+    assert!(rows.iter().all(|r| r["system"] == "pushing"));
+    assert!(out.join("cost_pushing.svg").is_file());
+    assert!(summary["paper"].as_str().unwrap().contains("pushing [4…20] s"), "{}", summary["paper"]);
 }
 
 #[test]
