@@ -11,6 +11,7 @@
 #   {"reset": [x, ...]}                 -> {"state": [...]}   the plant at rest at x
 #   {"apply": [u, ...], "seconds": dt}  -> {"state": [...]}   one control interval
 #
+# First it says {"ready": system} once its plant is built, or {"error": "..."} and exits 1.
 # Anything else, or a failure, answers {"error": "..."} and exits 1. End of input exits 0.
 #
 #   plant_server.py --scene-json SCENE.json
@@ -54,8 +55,18 @@ def numbers(value, n: int, what: str) -> list[float]:
     return [float(v) for v in value]
 
 
+def answer(out, message: dict) -> None:
+    out.write(json.dumps(message) + "\n")
+    out.flush()
+
+
 def serve(scene: dict, lines, out) -> int:
-    plant, reset, nu = make_plant(scene)
+    try:
+        plant, reset, nu = make_plant(scene)
+    except Exception as e:
+        answer(out, {"error": f"{type(e).__name__}: {e}"})
+        return 1
+    answer(out, {"ready": scene["system"]})
     nx = len(scene["start"])
     for line in lines:
         if not line.strip():
@@ -69,11 +80,9 @@ def serve(scene: dict, lines, out) -> int:
                 plant.apply(numbers(request["apply"], nu, "apply"), seconds)
             else:
                 raise ValueError(f"unknown request {line.strip()!r}: expected `reset` or `apply`")
-            out.write(json.dumps({"state": plant.state()}) + "\n")
-            out.flush()
+            answer(out, {"state": plant.state()})
         except Exception as e:  # answered, then fatal: the caller names it
-            out.write(json.dumps({"error": f"{type(e).__name__}: {e}"}) + "\n")
-            out.flush()
+            answer(out, {"error": f"{type(e).__name__}: {e}"})
             return 1
     return 0
 

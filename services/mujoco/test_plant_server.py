@@ -13,7 +13,8 @@ CAR = {"system": "kinematic_car", "start": [0.0, 0.0, 0.0], "control_duration": 
 def run(scene, *requests):
     out = io.StringIO()
     code = plant_server.serve(scene, [json.dumps(r) + "\n" for r in requests], out)
-    return code, [json.loads(line) for line in out.getvalue().splitlines()]
+    replies = [json.loads(line) for line in out.getvalue().splitlines()]
+    return code, replies
 
 
 class PlantServerTest(unittest.TestCase):
@@ -21,7 +22,8 @@ class PlantServerTest(unittest.TestCase):
         code, replies = run(CAR, {"reset": [1.0, 2.0, 0.5]}, {"apply": [0.5, 0.0], "seconds": 1.0},
                             {"reset": [1.0, 2.0, 0.5]})
         self.assertEqual(code, 0)
-        (x0, y0, t0), (x1, y1, _), again = (r["state"] for r in replies)
+        self.assertEqual(replies[0], {"ready": "kinematic_car"})
+        (x0, y0, t0), (x1, y1, _), again = (r["state"] for r in replies[1:])
         self.assertAlmostEqual(x0, 1.0, places=2)
         self.assertAlmostEqual(t0, 0.5, places=2)
         moved = math.hypot(x1 - x0, y1 - y0)
@@ -32,12 +34,14 @@ class PlantServerTest(unittest.TestCase):
     def test_a_bad_request_is_answered_and_ends_the_server(self):
         code, replies = run(CAR, {"apply": [0.5]}, {"reset": [0.0, 0.0, 0.0]})
         self.assertEqual(code, 1)
-        self.assertEqual(len(replies), 1)
-        self.assertIn("2 numbers", replies[0]["error"])
+        self.assertEqual(len(replies), 2)
+        self.assertIn("2 numbers", replies[1]["error"])
 
-    def test_a_system_without_a_mujoco_plant_is_refused(self):
-        with self.assertRaises(ValueError):
-            plant_server.make_plant({"system": "double_integrator", "start": [0.0] * 6})
+    def test_a_system_without_a_mujoco_plant_is_refused_before_any_request(self):
+        code, replies = run({"system": "double_integrator", "start": [0.0] * 6}, {"reset": [0.0] * 6})
+        self.assertEqual(code, 1)
+        self.assertEqual(len(replies), 1)
+        self.assertIn("no MuJoCo plant for the system `double_integrator`", replies[0]["error"])
 
 
 if __name__ == "__main__":

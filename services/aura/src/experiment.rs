@@ -28,7 +28,7 @@ pub enum ExperimentCommand {
         /// The experiment's --out directory.
         dir: PathBuf,
     },
-    /// Mean step-wise tracking error under Gaussian noise: open loop vs AURA's recovery
+    /// Mean step-wise tracking error under Gaussian noise or in MuJoCo: open loop vs AURA's recovery
     /// controls; writes steps.csv, trials.csv, summary.json, summary.md, error_per_step.svg.
     Tracking(TrackingArgs),
 }

@@ -88,20 +88,28 @@ impl MujocoPlant {
             })?;
         let to = child.stdin.take().expect("piped stdin");
         let from = BufReader::new(child.stdout.take().expect("piped stdout"));
-        Ok(MujocoPlant { child, to, from, dt: scene.control_duration, _scene: scene_file })
+        let mut plant = MujocoPlant { child, to, from, dt: scene.control_duration, _scene: scene_file };
+        // The server says whether it could build the plant before any request is sent.
+        plant.reply()?;
+        Ok(plant)
     }
 
-    fn ask<const NX: usize>(&mut self, request: serde_json::Value) -> Result<State<NX>, TrackingError> {
-        let lost = |e: String| TrackingError::Plant(format!("the MuJoCo plant process: {e}"));
-        writeln!(self.to, "{request}").and_then(|_| self.to.flush()).map_err(|e| lost(e.to_string()))?;
+    /// The next line from the server, or its error.
+    fn reply(&mut self) -> Result<(serde_json::Value, String), TrackingError> {
         let mut line = String::new();
         if self.from.read_line(&mut line).map_err(|e| lost(e.to_string()))? == 0 {
             return Err(lost("exited without an answer (its stderr is above)".into()));
         }
         let reply: serde_json::Value = serde_json::from_str(&line).map_err(|e| lost(format!("{e} in `{line}`")))?;
-        if let Some(why) = reply.get("error") {
-            return Err(lost(why.to_string()));
+        match reply.get("error").and_then(|e| e.as_str()) {
+            Some(why) => Err(lost(why.to_string())),
+            None => Ok((reply, line)),
         }
+    }
+
+    fn ask<const NX: usize>(&mut self, request: serde_json::Value) -> Result<State<NX>, TrackingError> {
+        writeln!(self.to, "{request}").and_then(|_| self.to.flush()).map_err(|e| lost(e.to_string()))?;
+        let (reply, line) = self.reply()?;
         let v: Vec<f64> = reply
             .get("state")
             .and_then(|s| serde_json::from_value(s.clone()).ok())
@@ -111,6 +119,10 @@ impl MujocoPlant {
         }
         Ok(State::<NX>::from_column_slice(&v))
     }
+}
+
+fn lost(e: String) -> TrackingError {
+    TrackingError::Plant(format!("the MuJoCo plant process: {e}"))
 }
 
 impl<const NX: usize, const NU: usize> Plant<NX, NU> for MujocoPlant {
