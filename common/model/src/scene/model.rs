@@ -127,7 +127,9 @@ fn typed<T: DeserializeOwned>(c: &Checker, name: &str, section: &Section) -> Res
     serde_path_to_error::deserialize(toml::Value::Table(section.clone())).map_err(|e| {
         let inner = e.path().to_string();
         let field = if inner == "." { name.to_string() } else { format!("{name}.{inner}") };
-        c.err(field, e.into_inner().to_string().trim().to_string())
+        // The TOML deserializer appends "\nin `key`": the field already says where.
+        let why = e.into_inner().to_string();
+        c.err(field, why.lines().next().unwrap_or("").trim().to_string())
     })
 }
 

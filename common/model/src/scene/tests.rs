@@ -177,6 +177,7 @@ fn section_keys_come_from_the_system() {
     assert!(e.reason.contains("it is a pushing field"), "{e}");
     let e = broken(|v| v["noise"]["position_sigma"] = serde_json::json!("much"));
     assert_eq!(e.field, "noise.position_sigma", "{e}");
+    assert!(!e.reason.contains('\n'), "one line: {e}");
     let e = broken(|v| v["dynamics"]["speed"] = serde_json::json!([0.1]));
     assert_eq!(e.field, "dynamics.speed", "{e}");
 }
