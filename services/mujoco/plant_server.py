@@ -6,15 +6,14 @@
 # The MuJoCo plant of the tracking experiment (`aura experiment tracking --environment
 # mujoco`): the same simulations as the bridges (car_bridge.Plant, push_bridge.Plant), driven
 # over stdin/stdout instead of the bus, because a trial puts the plant back at its start
-# for each method. One JSON object per line each way:
+# for each method. One JSON object per line each way; the first line in is the scene
+# (the neutral JSON of aura's Scene), then:
 #
 #   {"reset": [x, ...]}                 -> {"state": [...]}   the plant at rest at x
 #   {"apply": [u, ...], "seconds": dt}  -> {"state": [...]}   one control interval
 #
 # First it says {"ready": system} once its plant is built, or {"error": "..."} and exits 1.
 # Anything else, or a failure, answers {"error": "..."} and exits 1. End of input exits 0.
-#
-#   plant_server.py --scene-json SCENE.json
 
 import json
 import sys
@@ -88,10 +87,14 @@ def serve(scene: dict, lines, out) -> int:
 
 
 def main(argv: list[str]) -> int:
-    if len(argv) != 2 or argv[0] != "--scene-json":
-        print("usage: plant_server.py --scene-json SCENE.json", file=sys.stderr)
+    if argv:
+        print("usage: plant_server.py  (the scene, then requests, one JSON line each on stdin)", file=sys.stderr)
         return 2
-    scene = json.loads(Path(argv[1]).read_text())
+    try:
+        scene = json.loads(sys.stdin.readline())
+    except json.JSONDecodeError as e:
+        answer(sys.stdout, {"error": f"the first line is not a scene: {e}"})
+        return 1
     return serve(scene, sys.stdin, sys.stdout)
 
 

@@ -27,7 +27,6 @@ pub struct SystemInfo {
     /// A shipped scene of it, relative to the repository root.
     pub example_scene: &'static str,
     pub state_dim: usize,
-    pub control_dim: usize,
     pub(crate) section_keys: fn(&str) -> &'static [&'static str],
 }
 
@@ -55,7 +54,6 @@ macro_rules! registry {
             option: <$ty as SceneModel>::OPTION,
             example_scene: <$ty as SceneModel>::EXAMPLE_SCENE,
             state_dim: $nx,
-            control_dim: $nu,
             section_keys: section_keys::<$ty>,
         },)+];
 

@@ -41,7 +41,8 @@ pub fn run(a: OptimiserBenchArgs) -> Result<ExitCode> {
     if a.repetitions == 0 || a.samples.is_empty() || a.threads.contains(&0) {
         bail!("need at least one repetition, one b and thread counts >= 1");
     }
-    let scene = crate::experiment::resolve_scene(a.scene.as_deref(), "config/scenes/car_two_routes.toml")?;
+    let car = <aura_model::KinematicCar as aura_model::scene::SceneModel>::EXAMPLE_SCENE;
+    let scene = crate::experiment::resolve_scene(a.scene.as_deref(), car)?;
     let pools = a
         .threads
         .iter()

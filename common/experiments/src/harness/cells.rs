@@ -37,8 +37,6 @@ pub struct SystemSetup {
     pub scenario: &'static str,
     /// The scene's system ([`aura_model::System::name`]).
     pub system: &'static str,
-    /// The option value that selects it (`--system car`).
-    pub option: &'static str,
     /// How the summaries name it in prose.
     pub label: &'static str,
     pub t_init_sweep: &'static [f64],
@@ -60,7 +58,6 @@ pub const SYSTEMS: [SystemSetup; 3] = [
     SystemSetup {
         scenario: "car_two_routes",
         system: "kinematic_car",
-        option: "car",
         label: "car",
         t_init_sweep: &[5.0, 15.0, 25.0],
         t_init_sweep_paper: &[5.0, 10.0, 15.0, 20.0, 25.0],
@@ -71,7 +68,6 @@ pub const SYSTEMS: [SystemSetup; 3] = [
     SystemSetup {
         scenario: "di_boxes",
         system: "double_integrator",
-        option: "double-integrator",
         label: "double integrator",
         t_init_sweep: &[2.0, 6.0, 10.0],
         t_init_sweep_paper: &[2.0, 4.0, 6.0, 8.0, 10.0],
@@ -82,7 +78,6 @@ pub const SYSTEMS: [SystemSetup; 3] = [
     SystemSetup {
         scenario: "push_gaussian",
         system: "pushing",
-        option: "pushing",
         label: "pushing",
         t_init_sweep: &[4.0, 12.0, 20.0],
         t_init_sweep_paper: &[4.0, 8.0, 12.0, 16.0, 20.0],
@@ -93,6 +88,13 @@ pub const SYSTEMS: [SystemSetup; 3] = [
 ];
 
 /// The setup of a system by its name, if the harness has one.
+impl SystemSetup {
+    /// The option value that selects it (`--system car`): the registry's.
+    pub fn option(&self) -> &'static str {
+        aura_model::SystemInfo::find(self.system).expect("a harness system is registered").option
+    }
+}
+
 pub fn setup_of(system: &str) -> Option<&'static SystemSetup> {
     SYSTEMS.iter().find(|s| s.system == system)
 }
@@ -108,7 +110,7 @@ pub const HYPER_DT_PAPER: [f64; 4] = [0.5, 1.0, 1.5, 2.0];
 /// The cells of the configured experiment, filtered by the options.
 pub fn cells(c: &HarnessConfig) -> Result<Vec<Cell>, HarnessError> {
     let systems: Vec<&SystemSetup> =
-        SYSTEMS.iter().filter(|s| c.systems.is_empty() || c.systems.iter().any(|o| o == s.option)).collect();
+        SYSTEMS.iter().filter(|s| c.systems.is_empty() || c.systems.iter().any(|o| o == s.option())).collect();
     let planners: Vec<&str> =
         PLANNERS.iter().copied().filter(|p| c.planners.is_empty() || c.planners.iter().any(|o| o == p)).collect();
     let mut out = Vec::new();
@@ -237,8 +239,8 @@ mod tests {
     #[test]
     fn every_system_has_a_setup_found_by_its_name() {
         for s in &SYSTEMS {
-            assert_eq!(setup_of(s.system).map(|x| x.option), Some(s.option));
-            assert!(s.t_init_sweep.iter().all(|t| s.t_init_sweep_paper.contains(t)), "{}", s.option);
+            assert_eq!(setup_of(s.system).map(|x| x.option()), Some(s.option()));
+            assert!(s.t_init_sweep.iter().all(|t| s.t_init_sweep_paper.contains(t)), "{}", s.option());
         }
         assert!(setup_of("unicycle").is_none());
     }

@@ -145,7 +145,7 @@ fn check_config(c: &HarnessConfig) -> Result<(), HarnessError> {
             None => Ok(()),
         }
     };
-    known("system", &c.systems, &cells::SYSTEMS.map(|s| s.option))?;
+    known("system", &c.systems, &cells::SYSTEMS.map(|s| s.option()))?;
     known("planner", &c.planners, &cells::PLANNERS)?;
     known("strategy", &c.strategies, &cells::WALL_TIME_STRATEGIES)?;
     let supervisor = c.bin_dir.join("aura-supervisor");

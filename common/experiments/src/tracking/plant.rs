@@ -12,7 +12,7 @@ use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 pub enum Environment {
     /// Γ then additive Gaussian noise with the scene's σ, one draw per interval.
     Gaussian,
-    /// `python server --scene-json FILE`: services/mujoco/plant_server.py, one process per
+    /// `python server`: services/mujoco/plant_server.py, one process per
     /// trial; no noise is added (the simulator is the uncertainty).
     Mujoco { python: PathBuf, server: PathBuf },
 }
@@ -56,25 +56,19 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Plant<NX, NU> for Gaus
 }
 
 /// A MuJoCo plant behind a line protocol on the child's stdin and stdout: one JSON object
-/// per line each way (`{"reset": x}` / `{"apply": u, "seconds": dt}` → `{"state": x}` or
-/// `{"error": why}`). Closing stdin ends the process.
+/// per line each way (the scene first, then `{"reset": x}` / `{"apply": u, "seconds": dt}`
+/// → `{"state": x}` or `{"error": why}`). Closing stdin ends the process.
 pub(crate) struct MujocoPlant {
     child: Child,
     to: ChildStdin,
     from: BufReader<ChildStdout>,
     dt: f64,
-    // Keeps the scene file alive as long as the process may read it.
-    _scene: tempfile_path::TempPath,
 }
 
 impl MujocoPlant {
     pub fn start(python: &PathBuf, server: &PathBuf, scene: &Scene) -> Result<Self, TrackingError> {
-        let scene_file = tempfile_path::TempPath::write(&scene.to_json())
-            .map_err(|e| TrackingError::Plant(format!("cannot write the scene for the MuJoCo plant: {e}")))?;
         let mut child = Command::new(python)
             .arg(server)
-            .arg("--scene-json")
-            .arg(&scene_file.0)
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
@@ -88,8 +82,10 @@ impl MujocoPlant {
             })?;
         let to = child.stdin.take().expect("piped stdin");
         let from = BufReader::new(child.stdout.take().expect("piped stdout"));
-        let mut plant = MujocoPlant { child, to, from, dt: scene.control_duration, _scene: scene_file };
-        // The server says whether it could build the plant before any request is sent.
+        let mut plant = MujocoPlant { child, to, from, dt: scene.control_duration };
+        // The scene on one line; the server says whether it could build the plant from it.
+        let scene_line = serde_json::to_string(&scene.raw).expect("a scene always serialises");
+        writeln!(plant.to, "{scene_line}").and_then(|_| plant.to.flush()).map_err(|e| lost(e.to_string()))?;
         plant.reply()?;
         Ok(plant)
     }
@@ -141,29 +137,5 @@ impl Drop for MujocoPlant {
         // The server keeps nothing worth a clean exit: killed, and reaped so no zombie is left.
         let _ = self.child.kill();
         let _ = self.child.wait();
-    }
-}
-
-/// A file in the temporary directory, removed on drop (a trial's scene for its plant).
-mod tempfile_path {
-    use std::path::PathBuf;
-    use std::sync::atomic::{AtomicU64, Ordering};
-
-    pub struct TempPath(pub PathBuf);
-
-    impl TempPath {
-        pub fn write(text: &str) -> std::io::Result<TempPath> {
-            static N: AtomicU64 = AtomicU64::new(0);
-            let n = N.fetch_add(1, Ordering::Relaxed);
-            let p = std::env::temp_dir().join(format!("aura-tracking-scene-{}-{n}.json", std::process::id()));
-            std::fs::write(&p, text)?;
-            Ok(TempPath(p))
-        }
-    }
-
-    impl Drop for TempPath {
-        fn drop(&mut self) {
-            let _ = std::fs::remove_file(&self.0);
-        }
     }
 }
