@@ -13,6 +13,7 @@ use crate::search::{Expand, Hint, Proposal, Search};
 use crate::state_index::StateIndex;
 use crate::tree::{NodeId, Tree};
 use aura_model::rng::Rng;
+use rand::Rng as _;
 use aura_model::{State, System};
 
 /// Up to this many witnesses created earlier in a batch are scanned directly (a grid query
@@ -120,8 +121,15 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
         let distance = |s: &State<NX>| sys.distance(s, target);
         match self.active.best_near(&p, radius, |s| distance(s) <= radius) {
             Some((id, _)) => id,
-            None => self.active.nearest(&p, 1.0, distance).expect("the root is always active").0,
+            None => self.nearest_active(target),
         }
+    }
+
+    /// The active node nearest to `target`.
+    fn nearest_active(&self, target: &State<NX>) -> NodeId {
+        let sys = self.system();
+        let p = sys.index_point(target);
+        self.active.nearest(&p, 1.0, |s| sys.distance(s, target)).expect("the root is always active").0
     }
 
     /// The witness nearest to `x` within δ_s among those numbered `from` and up.
@@ -197,7 +205,18 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for 
 
     fn propose(&self, rng: &mut Rng) -> Option<Proposal<NX, NU>> {
         let target = self.search.sample_target(rng);
-        let parent = self.best_near(&target);
+        let goal = &self.search.problem.goal;
+        // Half the goal-biased samples extend the active node nearest the goal, as AO-RRT
+        // and AO-EST do, rather than the cheapest one within δ_BN of it: BestNear alone
+        // keeps extending a node up to δ_BN away, which rarely lands in a small goal region
+        // (di_boxes: median first solution over 16 seeds ≈ 70 000 iterations, 8 000 with
+        // this). The other samples, 1 − goal_bias/2 of all, keep SST's selection and its
+        // guarantees.
+        let parent = if target == *goal && rng.random::<bool>() {
+            self.nearest_active(goal)
+        } else {
+            self.best_near(&target)
+        };
         let mut p = self.search.extend(parent, rng)?;
         p.hint =
             Hint { nearest: self.near_witness(&p.state, 0).map(|(w, _)| w as u32), known: self.witnesses.len() as u32 };
