@@ -22,11 +22,13 @@ const SLICE: Duration = Duration::from_millis(20);
 const SLICE_ITERATIONS: u64 = 256;
 
 /// Runs `planner` for `budget` in slices of at most [`SLICE`] and [`SLICE_ITERATIONS`],
-/// stopping early once `cancel` is raised. Iterations carry on from slice to slice, so the
-/// tree is the one a single call with `budget` would grow.
+/// stopping early once `cancel` is raised or the tree holds `max_nodes` nodes (checked
+/// between slices: at most one slice's iterations over). Iterations carry on from slice to
+/// slice, so the tree is the one a single call with `budget` would grow.
 pub fn run_cancellable<const NX: usize, const NU: usize, S: System<NX, NU>>(
     planner: &mut dyn AnytimePlanner<NX, NU, S>,
     budget: Budget,
+    max_nodes: usize,
     cancel: &AtomicBool,
 ) -> Progress {
     let start = planner.iterations();
@@ -35,7 +37,11 @@ pub fn run_cancellable<const NX: usize, const NU: usize, S: System<NX, NU>>(
         let done = planner.iterations() - start;
         let left = budget.iterations.map(|n| n.saturating_sub(done));
         let now = Instant::now();
-        if left == Some(0) || budget.deadline.is_some_and(|d| now >= d) || cancel.load(Ordering::Relaxed) {
+        if left == Some(0)
+            || budget.deadline.is_some_and(|d| now >= d)
+            || cancel.load(Ordering::Relaxed)
+            || planner.tree().len() >= max_nodes
+        {
             return progress;
         }
         let slice_end = now + SLICE;
@@ -118,6 +124,9 @@ pub struct ReplannerCore<const NX: usize, const NU: usize, S: System<NX, NU>> {
     scenario: Scenario,
     /// A fresh process has no tree: its first re-root target cannot be honoured.
     has_tree: bool,
+    /// Restart searches begun afresh because the tree was full: each takes its own seed
+    /// (a restart resets the iteration count, and with it the random stream).
+    fresh_at_cap: u64,
 }
 
 impl<const NX: usize, const NU: usize, S: System<NX, NU>> std::fmt::Debug for ReplannerCore<NX, NU, S> {
@@ -152,6 +161,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
             planner: build(f.planner, Problem::from_scene(system, &scenario.scene), settings),
             scenario: scenario.clone(),
             has_tree: false,
+            fresh_at_cap: 0,
         }
     }
 
@@ -174,6 +184,17 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
                 self.planner = build(f.planner, problem, settings);
                 self.has_tree = false;
             }
+        }
+        let max_nodes = usize::try_from(f.replan.max_nodes).unwrap_or(usize::MAX);
+        if t.kind == TARGET_RESTART && self.has_tree && self.planner.tree().len() >= max_nodes {
+            // A full tree cannot grow: continuing it would plan nothing, and a plain restart
+            // would replay the same stream. A new search with a seed of its own.
+            self.fresh_at_cap += 1;
+            tracing::warn!(nodes = self.planner.tree().len(), "a restart with a full tree: a new search");
+            let problem = Problem { start: root, ..self.planner.problem().clone() };
+            let seed = f.seed.wrapping_add(self.fresh_at_cap.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+            self.planner = build(f.planner, problem, PlannerSettings { seed, ..PlannerSettings::default() });
+            self.has_tree = false;
         }
         let planner = &mut self.planner;
         let mut fresh = 0;
@@ -210,8 +231,11 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
         let before = planner.iterations();
         let start = monotonic_ns();
         let reroot_ns = start - reroot_start;
-        let progress = run_cancellable(planner.as_mut(), b, cancel);
+        let progress = run_cancellable(planner.as_mut(), b, max_nodes, cancel);
         let search_ns = monotonic_ns().saturating_sub(start);
+        if planner.tree().len() >= max_nodes {
+            tracing::warn!(nodes = planner.tree().len(), "the tree is at replan.max_nodes: planning paused");
+        }
         self.has_tree = true;
         let set = plan_set(planner.as_ref(), f.replan.plans);
         let (n, entries) = plans::encode(&set, f.limits.max_path, f.limits.max_children);
@@ -369,7 +393,7 @@ mod tests {
                 };
                 let (mut whole, mut sliced) = (make(), make());
                 whole.run(Budget::iterations(3_000));
-                run_cancellable(sliced.as_mut(), Budget::iterations(3_000), &AtomicBool::new(false));
+                run_cancellable(sliced.as_mut(), Budget::iterations(3_000), usize::MAX, &AtomicBool::new(false));
                 assert_eq!(sliced.iterations(), 3_000, "{kind:?}");
                 let states = |p: &dyn AnytimePlanner<NX, NU, S>| {
                     p.tree().ids().map(|id| p.tree().state(id).as_slice().to_vec()).collect::<Vec<_>>()
@@ -392,7 +416,7 @@ mod tests {
         fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) {
             let mut p = build(PlannerKind::Sst, Problem::from_scene(system, scene), PlannerSettings::default());
             let cancel = AtomicBool::new(true);
-            run_cancellable(p.as_mut(), Budget::iterations(1_000_000), &cancel);
+            run_cancellable(p.as_mut(), Budget::iterations(1_000_000), usize::MAX, &cancel);
             assert_eq!(p.iterations(), 0, "a raised flag plans nothing");
             // Raised from another thread while an unbounded budget runs: it returns.
             let cancel = AtomicBool::new(false);
@@ -401,7 +425,7 @@ mod tests {
                     std::thread::sleep(Duration::from_millis(50));
                     cancel.store(true, Ordering::Relaxed);
                 });
-                run_cancellable(p.as_mut(), Budget { iterations: None, deadline: None }, &cancel);
+                run_cancellable(p.as_mut(), Budget { iterations: None, deadline: None }, usize::MAX, &cancel);
             });
             assert!(p.iterations() > 0);
         }
@@ -410,5 +434,30 @@ mod tests {
     #[test]
     fn a_raised_flag_ends_an_unbounded_plan() {
         scene("car_two_routes.toml").visit(CancelStopsAtOnce);
+    }
+
+    /// An unbounded plan ends at the node cap, one slice over at most, and plans no more
+    /// while the tree is there.
+    struct CapStopsTheTree;
+    impl SystemVisitor for CapStopsTheTree {
+        type Output = ();
+        fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) {
+            for kind in [PlannerKind::Sst, PlannerKind::AoRrt, PlannerKind::AoEst] {
+                let mut p = build(kind, Problem::from_scene(system, scene), PlannerSettings::default());
+                let never = AtomicBool::new(false);
+                let unbounded = Budget { iterations: None, deadline: None };
+                run_cancellable(p.as_mut(), unbounded, 2_000, &never);
+                let n = p.tree().len();
+                assert!((2_000..=2_000 + SLICE_ITERATIONS as usize).contains(&n), "{kind:?}: {n} nodes");
+                let it = p.iterations();
+                run_cancellable(p.as_mut(), unbounded, 2_000, &never);
+                assert_eq!(p.iterations(), it, "{kind:?}: a full tree plans nothing");
+            }
+        }
+    }
+
+    #[test]
+    fn the_node_cap_ends_an_unbounded_plan() {
+        scene("car_two_routes.toml").visit(CapStopsTheTree);
     }
 }

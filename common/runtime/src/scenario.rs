@@ -1,7 +1,7 @@
 //! Scenarios: a scene plus everything the runtime needs (planner, Δt, T_init, noise,
 //! budgets, clock mode, bridge, supervision), read from TOML and checked up front. A bad
 //! file is refused with a [`ScenarioError`] naming the file, the field and the reason.
-use aura_model::scene::{read_config_text, MAGNITUDE, MEMORY_BUDGET};
+use aura_model::scene::{read_config_text, MAGNITUDE, MAX_TREE_NODES, MEMORY_BUDGET};
 use aura_model::{Scene, SceneError};
 use aura_planning::PlannerKind;
 use serde::{Deserialize, Serialize};
@@ -130,6 +130,20 @@ pub struct Replan {
     /// Budget of a restart plan (lockstep iterations / realtime seconds).
     pub restart_iterations: u64,
     pub restart_seconds: f64,
+    /// The most nodes the replanner's tree may hold: planning pauses there until a
+    /// re-root or restart frees some. Bounds its memory in realtime, where a budget of
+    /// seconds does not (at most the scene format's `MAX_TREE_NODES`).
+    #[serde(default = "default_max_nodes")]
+    pub max_nodes: u64,
+}
+
+/// About 0.5 GB of tree at the measured ≤ 512 B per node: with the index grids' worst case
+/// and the bus slices, within the per-process memory budget. The shipped realtime runs
+/// peak at about 110 000 nodes.
+pub const DEFAULT_MAX_NODES: u64 = 1_000_000;
+
+fn default_max_nodes() -> u64 {
+    DEFAULT_MAX_NODES
 }
 
 /// The recovery optimiser.
@@ -446,7 +460,10 @@ impl ScenarioFile {
         use aura_bus::{Candidate, Edge, PlanEntry, TreeSegment};
         let (o, r, l) = (&self.offline, &self.replan, &self.limits);
         let offline = o.iterations as f64 * (o.retries as f64 + 1.0);
-        let nodes = offline + r.restart_iterations as f64 + r.iterations as f64;
+        let budgeted = offline + r.restart_iterations as f64 + r.iterations as f64;
+        // Realtime budgets are seconds: only the cap bounds the tree there.
+        let capped = self.clock == ClockMode::Realtime || budgeted > r.max_nodes as f64;
+        let nodes = if capped { r.max_nodes as f64 } else { budgeted };
         let node_field = [
             (
                 if o.retries as f64 + 1.0 > o.iterations as f64 { "offline.retries" } else { "offline.iterations" },
@@ -458,6 +475,7 @@ impl ScenarioFile {
         .into_iter()
         .fold(("offline.iterations", -1.0), |a, b| if b.1 > a.1 { b } else { a })
         .0;
+        let node_field = if capped { "replan.max_nodes" } else { node_field };
         let plan_entries = r.plans as f64 * (l.max_path as f64 + l.max_children as f64);
         let plan_field = if r.plans as f64 > l.max_path as f64 + l.max_children as f64 {
             "replan.plans"
@@ -541,8 +559,11 @@ fn check_cost(f: &ScenarioFile, scene: &Scene, path: &Path) -> Result<(), Scenar
     if f.clock == ClockMode::Lockstep {
         let tests = (scene.control_duration / scene.collision_step).ceil() * scene.world.obstacles.len().max(1) as f64;
         let per_iteration = MIN_ITERATION_S + tests * MIN_OBSTACLE_TEST_S;
+        // The offline budget's retries run one after another when nothing was found.
+        let offline_rounds = f.offline.iterations.saturating_mul(u64::from(f.offline.retries) + 1);
         for (field, n) in [
             ("offline.iterations", f.offline.iterations),
+            ("offline.retries", offline_rounds),
             ("replan.iterations", f.replan.iterations),
             ("replan.restart_iterations", f.replan.restart_iterations),
         ] {
@@ -713,6 +734,8 @@ fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> {
     at_most("replan.restart_threshold", f.replan.restart_threshold, MAGNITUDE)?;
     at_least_one("replan.restart_iterations", f.replan.restart_iterations)?;
     seconds("replan.restart_seconds", f.replan.restart_seconds)?;
+    at_least_one("replan.max_nodes", f.replan.max_nodes)?;
+    at_most("replan.max_nodes", f.replan.max_nodes as f64, MAX_TREE_NODES as f64)?;
     at_least_one("optimise.samples", f.optimise.samples as u64)?;
     at_least_one("optimise.steps", f.optimise.steps as u64)?;
     positive("optimise.learning_rate", f.optimise.learning_rate)?;
@@ -820,7 +843,10 @@ mod tests {
             let name = path.display();
             for p in ["replanner", "optimiser", "synchroniser", "supervisor"] {
                 let total: f64 = s.file.memory_estimate().iter().filter(|i| i.process == p).map(|i| i.bytes).sum();
-                assert!(total < MEMORY_BUDGET as f64 * 0.75, "{name} {p}: {total}");
+                // A realtime replanner plans for its node cap, which the default sets near
+                // the budget; lockstep budgets leave room.
+                let share = if p == "replanner" && s.file.clock == ClockMode::Realtime { 1.0 } else { 0.75 };
+                assert!(total < MEMORY_BUDGET as f64 * share, "{name} {p}: {total}");
             }
         }
     }
@@ -830,11 +856,37 @@ mod tests {
         let e = edited(&[("plans", "plans = 1000000000")]).unwrap_err();
         assert_eq!(e.field, "replan.plans", "{e}");
         assert!(e.reason.contains("GiB") && e.reason.contains("over the budget of 1.0 GiB"), "{e}");
+        // The node cap bounds the tree whatever the iterations (which are refused as too
+        // long instead); a cap at the most a tree may hold leaves no room for the rest.
         let e = edited(&[("iterations", "iterations = 1000000000000")]).unwrap_err();
         assert_eq!(e.field, "offline.iterations", "{e}");
+        let most = format!("restart_iterations = 20000\nmax_nodes = {MAX_TREE_NODES}");
+        let e = edited(&[("clock", "clock = \"realtime\""), ("restart_iterations", &most)]).unwrap_err();
+        assert_eq!(e.field, "replan.max_nodes", "{e}");
         assert!(e.reason.contains("tree of up to"), "{e}");
         let e = edited(&[("iterations", "iterations = 20000\nretries = 1000000000")]).unwrap_err();
         assert_eq!(e.field, "offline.retries", "{e}");
+    }
+
+    #[test]
+    fn the_node_cap_bounds_the_trees_estimate() {
+        let tree = |s: &Scenario| {
+            s.file.memory_estimate().into_iter().find(|i| i.what.starts_with("a tree")).map(|i| (i.field, i.bytes)).unwrap()
+        };
+        // Lockstep: the budgets bound the tree below the default cap.
+        let s = edited(&[]).unwrap();
+        assert_eq!(s.file.replan.max_nodes, DEFAULT_MAX_NODES);
+        assert_ne!(tree(&s).0, "replan.max_nodes");
+        // A cap below the budgets bounds it instead; realtime budgets are seconds, so there
+        // the cap always does.
+        let s = edited(&[("restart_iterations", "restart_iterations = 20000\nmax_nodes = 1000")]).unwrap();
+        assert_eq!(tree(&s), ("replan.max_nodes", 1000.0 * BYTES_PER_TREE_NODE));
+        let s = edited(&[("clock", "clock = \"realtime\"")]).unwrap();
+        assert_eq!(tree(&s), ("replan.max_nodes", DEFAULT_MAX_NODES as f64 * BYTES_PER_TREE_NODE));
+        for bad in ["max_nodes = 0", "max_nodes = 1000000000000"] {
+            let e = edited(&[("restart_iterations", &format!("restart_iterations = 20000\n{bad}"))]).unwrap_err();
+            assert_eq!(e.field, "replan.max_nodes", "{bad}: {e}");
+        }
     }
 
     #[test]
