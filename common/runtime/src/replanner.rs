@@ -460,4 +460,43 @@ mod tests {
     fn the_node_cap_ends_an_unbounded_plan() {
         scene("car_two_routes.toml").visit(CapStopsTheTree);
     }
+
+    /// A restart target that meets a full tree searches anew with a seed of its own: a
+    /// continued search could not grow, and a plain restart would replay the same stream.
+    struct FullTreeRestartsAnew(Scenario);
+    impl SystemVisitor for FullTreeRestartsAnew {
+        type Output = ();
+        fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) {
+            let target = TargetHeader {
+                kind: TARGET_RESTART,
+                root: to_bus(&State::<NX>::from_column_slice(&scene.start)),
+                planner_iterations: 100_000,
+                ..Default::default()
+            };
+            let states = |c: &ReplannerCore<NX, NU, S>| {
+                let tree = c.planner.tree();
+                tree.ids().map(|id| tree.state(id).as_slice().to_vec()).collect::<Vec<_>>()
+            };
+            let run = || {
+                let mut core = ReplannerCore::new(system, &self.0);
+                let first = core.answer(&target).unwrap();
+                assert!(core.planner.tree().len() >= 500 && first.iterations < 100_000, "the cap ends the search");
+                let full = states(&core);
+                let second = core.answer(&target).unwrap();
+                assert!(second.iterations > 0, "a full tree met by a restart plans again");
+                assert_ne!(states(&core), full, "with a stream of its own");
+                states(&core)
+            };
+            assert_eq!(run(), run(), "deterministic for the scenario's seed");
+        }
+    }
+
+    #[test]
+    fn a_restart_that_meets_a_full_tree_searches_anew() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenarios/car_two_routes.toml");
+        let mut scenario = Scenario::load(&path).expect("test scenario");
+        scenario.file.replan.max_nodes = 500;
+        let scene = scenario.scene.clone();
+        scene.visit(FullTreeRestartsAnew(scenario));
+    }
 }
