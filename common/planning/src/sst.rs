@@ -13,8 +13,8 @@ use crate::search::{Expand, Hint, Proposal, Search};
 use crate::state_index::StateIndex;
 use crate::tree::{NodeId, Tree};
 use aura_model::rng::Rng;
-use rand::Rng as _;
 use aura_model::{State, System};
+use rand::Rng as _;
 
 /// Up to this many witnesses created earlier in a batch are scanned directly (a grid query
 /// in the serial apply phase cost more: 1024 rather than 64 gave the double integrator 8%
@@ -212,11 +212,8 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for 
         // (di_boxes: median first solution over 16 seeds ≈ 70 000 iterations, 8 000 with
         // this). The other samples, 1 − goal_bias/2 of all, keep SST's selection and its
         // guarantees.
-        let parent = if target == *goal && rng.random::<bool>() {
-            self.nearest_active(goal)
-        } else {
-            self.best_near(&target)
-        };
+        let parent =
+            if target == *goal && rng.random::<bool>() { self.nearest_active(goal) } else { self.best_near(&target) };
         let mut p = self.search.extend(parent, rng)?;
         p.hint =
             Hint { nearest: self.near_witness(&p.state, 0).map(|(w, _)| w as u32), known: self.witnesses.len() as u32 };

@@ -871,7 +871,12 @@ mod tests {
     #[test]
     fn the_node_cap_bounds_the_trees_estimate() {
         let tree = |s: &Scenario| {
-            s.file.memory_estimate().into_iter().find(|i| i.what.starts_with("a tree")).map(|i| (i.field, i.bytes)).unwrap()
+            s.file
+                .memory_estimate()
+                .into_iter()
+                .find(|i| i.what.starts_with("a tree"))
+                .map(|i| (i.field, i.bytes))
+                .unwrap()
         };
         // Lockstep: the budgets bound the tree below the default cap.
         let s = edited(&[]).unwrap();
