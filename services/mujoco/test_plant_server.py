@@ -13,8 +13,7 @@ CAR = {"system": "kinematic_car", "start": [0.0, 0.0, 0.0], "control_duration": 
 def run(scene, *requests):
     out = io.StringIO()
     code = plant_server.serve(scene, [json.dumps(r) + "\n" for r in requests], out)
-    replies = [json.loads(line) for line in out.getvalue().splitlines()]
-    return code, replies
+    return code, [json.loads(line) for line in out.getvalue().splitlines()]
 
 
 class PlantServerTest(unittest.TestCase):

@@ -242,13 +242,7 @@ where
         }
         // The last update is scored too, so every completed step can be the best (a
         // learned model in one pass: row by row it cost more than a descent step).
-        if S::BATCHED {
-            sys.propagate_batch(&xs, &u, dt, &mut ends);
-        } else {
-            for i in 0..n {
-                ends[i] = sys.propagate(&xs[i], &u[i], dt);
-            }
-        }
+        sys.propagate_batch(&xs, &u, dt, &mut ends);
         for i in 0..n {
             let l = self.loss.value(&ends[i], &targets[i]);
             if l < best_l[i] {

@@ -165,6 +165,13 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
         }
     }
 
+    /// A new planner, with no tree yet, for `problem` with `seed`.
+    fn replace_planner(&mut self, problem: Problem<NX, NU, S>, seed: u64) {
+        let settings = PlannerSettings { seed, ..PlannerSettings::default() };
+        self.planner = build(self.scenario.file.planner, problem, settings);
+        self.has_tree = false;
+    }
+
     /// Re-roots (or restarts), plans for the target's budget and returns the plan set.
     pub fn answer(&mut self, t: &TargetHeader) -> Result<PlanAnswer> {
         self.answer_cancellable(t, &AtomicBool::new(false))
@@ -172,30 +179,26 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
 
     /// As [`ReplannerCore::answer`]; planning ends early once `cancel` is raised.
     pub fn answer_cancellable(&mut self, t: &TargetHeader, cancel: &AtomicBool) -> Result<PlanAnswer> {
-        let f = &self.scenario.file;
         let root = from_bus::<NX>(&t.root);
+        let (seed, max_nodes) = (self.scenario.file.seed, self.scenario.file.replan.max_nodes);
+        let max_nodes = usize::try_from(max_nodes).unwrap_or(usize::MAX);
         if t.goal.dim as usize == NX {
             let goal = from_bus::<NX>(&t.goal);
             if goal != self.planner.problem().goal {
                 // A new leg of a run of several laps: a new problem, so a new tree.
                 tracing::info!(goal = ?goal.as_slice(), "new goal: a new planner");
-                let problem = Problem { goal, start: root, ..self.planner.problem().clone() };
-                let settings = PlannerSettings { seed: f.seed, ..PlannerSettings::default() };
-                self.planner = build(f.planner, problem, settings);
-                self.has_tree = false;
+                self.replace_planner(Problem { goal, start: root, ..self.planner.problem().clone() }, seed);
             }
         }
-        let max_nodes = usize::try_from(f.replan.max_nodes).unwrap_or(usize::MAX);
         if t.kind == TARGET_RESTART && self.has_tree && self.planner.tree().len() >= max_nodes {
             // A full tree cannot grow: continuing it would plan nothing, and a plain restart
             // would replay the same stream. A new search with a seed of its own.
             self.fresh_at_cap += 1;
             tracing::warn!(nodes = self.planner.tree().len(), "a restart with a full tree: a new search");
-            let problem = Problem { start: root, ..self.planner.problem().clone() };
-            let seed = f.seed.wrapping_add(self.fresh_at_cap.wrapping_mul(0x9E37_79B9_7F4A_7C15));
-            self.planner = build(f.planner, problem, PlannerSettings { seed, ..PlannerSettings::default() });
-            self.has_tree = false;
+            let seed = seed.wrapping_add(self.fresh_at_cap.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+            self.replace_planner(Problem { start: root, ..self.planner.problem().clone() }, seed);
         }
+        let f = &self.scenario.file;
         let planner = &mut self.planner;
         let mut fresh = 0;
         let reroot_start = monotonic_ns();

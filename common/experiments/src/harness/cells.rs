@@ -87,7 +87,6 @@ pub const SYSTEMS: [SystemSetup; 3] = [
     },
 ];
 
-/// The setup of a system by its name, if the harness has one.
 impl SystemSetup {
     /// The option value that selects it (`--system car`): the registry's.
     pub fn option(&self) -> &'static str {
@@ -95,6 +94,7 @@ impl SystemSetup {
     }
 }
 
+/// The setup of a system by its name, if the harness has one.
 pub fn setup_of(system: &str) -> Option<&'static SystemSetup> {
     SYSTEMS.iter().find(|s| s.system == system)
 }
