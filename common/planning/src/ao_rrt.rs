@@ -18,6 +18,11 @@ use rand::Rng as _;
 /// The AO-RRT planner.
 pub type AoRrt<const NX: usize, const NU: usize, S> = AoX<NX, NU, S, RrtIndex>;
 
+/// Children after which the node nearest to the goal counts as stalled (before the first
+/// solution): on di_boxes a productive nearest node is replaced by one of its children
+/// within a few extensions, a dead end collects thousands.
+const STALLED_CHILDREN: usize = 32;
+
 /// AO-RRT's nearest-neighbour indices.
 #[derive(Debug, Clone)]
 pub struct RrtIndex {
@@ -38,6 +43,39 @@ impl RrtIndex {
         q[..self.dims].copy_from_slice(&pos[..self.dims]);
         q[self.dims] = cost * self.cost_scale;
         q
+    }
+}
+
+impl RrtIndex {
+    /// A node drawn uniformly from those within the selection radius δ_BN of the goal state
+    /// (`None` if there is none).
+    ///
+    /// Why: under the metric (a sum of norms over position and velocity), a node at rest
+    /// near a goal at rest is a local minimum of the distance to the goal over what one
+    /// control reaches. Any control moves it towards the goal by half of the velocity it
+    /// gains, and so lands farther away. Plain goal bias extends that node for ever: on
+    /// di_boxes, seed 0 extended one node at distance 0.273 (goal radius 0.2) 4 700 times
+    /// in 100 000 iterations, with no solution. Its children, which have a velocity towards
+    /// the goal, need a second control to brake into the goal region, and only a
+    /// selection that does not always pick the nearest node extends them.
+    fn random_near_goal<const NX: usize, const NU: usize, S: System<NX, NU>>(
+        &self,
+        s: &Search<NX, NU, S>,
+        rng: &mut Rng,
+    ) -> Option<NodeId> {
+        let (sys, goal) = (&s.problem.system, &s.problem.goal);
+        let radius = s.problem.sst.selection_radius;
+        let (mut seen, mut pick) = (0u32, None);
+        // distance ≥ position_weight · ‖Δposition‖: the grid's ball covers the metric's.
+        self.nodes.for_each_near(&sys.position(goal), radius / sys.position_weight(), |id| {
+            if sys.distance(s.tree.state(id), goal) <= radius {
+                seen += 1;
+                if rng.random_range(0..seen) == 0 {
+                    pick = Some(id); // reservoir sampling: uniform over the ball
+                }
+            }
+        });
+        pick
     }
 }
 
@@ -97,6 +135,13 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> AoIndex<NX, NU, S> for
         } else {
             self.nodes.nearest(&sys.position(&target), pw, |id| sys.distance(tree.state(id), &target))?
         };
+        // Before the first solution, a goal-biased sample whose nearest node has already
+        // been extended STALLED_CHILDREN times extends a random node near the goal
+        // instead: that nearest node is likely a dead end (see `random_near_goal`).
+        let stalled = tree.node(parent).children.len() >= STALLED_CHILDREN;
+        if !c_best.is_finite() && stalled && target == s.problem.goal {
+            return self.random_near_goal(s, rng).or(Some(parent));
+        }
         Some(parent)
     }
 }

@@ -213,3 +213,26 @@ fn batched_runs_do_not_depend_on_budget_splits() {
     scene("car_two_routes").visit(Check);
     scene("di_boxes").visit(Check);
 }
+
+/// AO-RRT on the double integrator: seeds 0 and 9 once extended a node at rest near the
+/// goal (distance 0.273, radius 0.2) thousands of times without a solution in 100 000
+/// iterations, as every control from it lands farther away (see `RrtIndex::random_near_goal`).
+/// Every one of 16 seeds now solves within 25 000 (median 3 000; before, median 6 600
+/// with those two unsolved at 40 000).
+#[test]
+fn ao_rrt_is_not_held_by_a_dead_end_near_the_goal() {
+    struct Check;
+    impl SystemVisitor for Check {
+        type Output = Vec<u64>;
+        fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, sys: &S, scene: &Scene) -> Vec<u64> {
+            (0..16)
+                .filter(|&seed| {
+                    let settings = PlannerSettings { seed, ..Default::default() };
+                    !solve(planner(PlannerKind::AoRrt, sys, scene, settings).as_mut(), 40_000)
+                })
+                .collect()
+        }
+    }
+    let unsolved = scene("di_boxes").visit(Check);
+    assert!(unsolved.is_empty(), "AO-RRT found no solution within 40 000 iterations for seeds {unsolved:?}");
+}
