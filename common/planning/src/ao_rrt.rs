@@ -44,9 +44,7 @@ impl RrtIndex {
         q[self.dims] = cost * self.cost_scale;
         q
     }
-}
 
-impl RrtIndex {
     /// A node drawn uniformly from those within the selection radius δ_BN of the goal state
     /// (`None` if there is none).
     ///
@@ -138,8 +136,8 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> AoIndex<NX, NU, S> for
         // Before the first solution, a goal-biased sample whose nearest node has already
         // been extended STALLED_CHILDREN times extends a random node near the goal
         // instead: that nearest node is likely a dead end (see `random_near_goal`).
-        let stalled = tree.node(parent).children.len() >= STALLED_CHILDREN;
-        if !c_best.is_finite() && stalled && target == s.problem.goal {
+        // Cheapest tests first: this runs every iteration.
+        if !c_best.is_finite() && target == s.problem.goal && tree.node(parent).children.len() >= STALLED_CHILDREN {
             return self.random_near_goal(s, rng).or(Some(parent));
         }
         Some(parent)
