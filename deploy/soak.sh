@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Soak benchmark: a realtime run of 2 000 cycles (config/scenarios/car_soak.toml), the RSS
-# of every process sampled once a second, then: cycles on disk against cycles executed,
+# and the minor page faults of every process sampled once a second, then: cycles on disk against cycles executed,
 # missed slots, RSS at cycle 500 and at the end, and the schedule's drift (each plant
 # answer against t0 + (k - k0)·Δt·time_scale from its anchor: a leg's first cycle or one
 # that missed its slot; each command against its slot).
@@ -19,7 +19,7 @@ run="$out/run"
 rm -rf "$run"
 AURA_NO_PROGRESS=1 "$bin/aura-supervisor" "$scenario" --out "$run" 2> "$out/run.stderr" &
 sup=$!
-echo "t_s,cycles,module,pid,rss_kb" > "$out/rss.csv"
+echo "t_s,cycles,module,pid,rss_kb,minflt" > "$out/rss.csv"
 start=$(date +%s.%N)
 while kill -0 "$sup" 2>/dev/null; do
     if [ -f "$run/processes.csv" ]; then
@@ -27,10 +27,12 @@ while kill -0 "$sup" 2>/dev/null; do
         now=$(date +%s.%N)
         tail -n +2 "$run/processes.csv" | while IFS=, read -r module pid _; do
             rss=$(awk '/^VmRSS/ {print $2}' "/proc/$pid/status" 2>/dev/null || true)
-            [ -n "$rss" ] && echo "$(echo "$now - $start" | bc),$rows,$module,$pid,$rss"
+            flt=$(awk '{print $10}' "/proc/$pid/stat" 2>/dev/null || true)
+            [ -n "$rss" ] && echo "$(echo "$now - $start" | bc),$rows,$module,$pid,$rss,$flt"
         done >> "$out/rss.csv"
         rss=$(awk '/^VmRSS/ {print $2}' "/proc/$sup/status" 2>/dev/null || true)
-        [ -n "$rss" ] && echo "$(echo "$now - $start" | bc),$rows,supervisor,$sup,$rss" >> "$out/rss.csv"
+        flt=$(awk '{print $10}' "/proc/$sup/stat" 2>/dev/null || true)
+        [ -n "$rss" ] && echo "$(echo "$now - $start" | bc),$rows,supervisor,$sup,$rss,$flt" >> "$out/rss.csv"
     fi
     sleep 1
 done
@@ -46,13 +48,19 @@ log = open(f"{run}/logs/synchroniser.log").read()
 import re
 reanchored = {int(m) for m in re.findall(r"missed its slot[^\n]*? cycle=(\d+)", log)}
 print(f"missed slots: {log.count('missed its slot')}; laps done: {log.count('lap done')}; fallbacks: {summary.get('fallback_counts')}")
+rlog = open(f"{run}/logs/replanner.log").read()
+print(f"replanner heap: {'reserved' if 'heap reserved' in rlog else 'no reserve'}; outgrew it: {'outgrew' in rlog}")
 rows = list(csv.DictReader(open(f"{out}/rss.csv")))
 for m in ["bridge", "executor", "replanner", "optimiser", "synchroniser", "supervisor"]:
     r = [x for x in rows if x["module"] == m]
     if not r:
         continue
     at500 = next((x for x in r if int(x["cycles"]) >= 500), r[0])
-    print(f"rss {m:12s}: at cycle {at500['cycles']:>5s} {int(at500['rss_kb'])/1024:7.1f} MiB, at cycle {r[-1]['cycles']:>5s} {int(r[-1]['rss_kb'])/1024:7.1f} MiB, max {max(int(x['rss_kb']) for x in r)/1024:7.1f} MiB")
+    last = [x for x in r if int(x["cycles"]) >= int(at500["cycles"])]
+    faults = int(r[-1]["minflt"]) - int(at500["minflt"]) if r[-1].get("minflt") and at500.get("minflt") else None
+    print(f"rss {m:12s}: at cycle {at500['cycles']:>5s} {int(at500['rss_kb'])/1024:7.1f} MiB, at cycle {r[-1]['cycles']:>5s} {int(r[-1]['rss_kb'])/1024:7.1f} MiB, "
+          f"range from there {min(int(x['rss_kb']) for x in last)/1024:.1f}–{max(int(x['rss_kb']) for x in last)/1024:.1f} MiB, max {max(int(x['rss_kb']) for x in r)/1024:7.1f} MiB, "
+          f"minor page faults from there {faults}")
 hold = {int(r["cycle"]) for r in traj if r["source"] == "2"}
 answers, commands = {}, {}
 for r in csv.DictReader(open(f"{run}/cycles.csv")):

@@ -1132,6 +1132,8 @@ fn rows() -> Vec<Row> {
         ("replan", "max_nodes", "0", "at least 1"),
         ("replan", "max_nodes", "-1", "invalid value"),
         ("replan", "max_nodes", "1000000000000", "at most"),
+        ("replan", "reserve_mib", "4096", "at most"),
+        ("replan", "reserve_mib", "-1", "invalid value"),
         ("optimise", "samples", "0", "at least 1"),
         ("optimise", "samples", "1000000000", "memory"),
         ("optimise", "steps", "0", "at least 1"),

@@ -236,3 +236,41 @@ fn ao_rrt_is_not_held_by_a_dead_end_near_the_goal() {
     let unsolved = scene("di_boxes").visit(Check);
     assert!(unsolved.is_empty(), "AO-RRT found no solution within 40 000 iterations for seeds {unsolved:?}");
 }
+
+/// `reset` turns a planner that has searched, re-rooted and solved into what `build` makes
+/// for the new start, goal and seed: the same tree and best path after the same runs.
+#[test]
+fn reset_equals_a_new_planner() {
+    struct Check;
+    impl SystemVisitor for Check {
+        type Output = ();
+        fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, sys: &S, scene: &Scene) {
+            for kind in PlannerKind::ALL {
+                let mut used = planner(kind, sys, scene, PlannerSettings { seed: 3, ..Default::default() });
+                used.run(Budget::iterations(8_000));
+                if let Some(b) = used.best().filter(|b| b.nodes.len() > 1) {
+                    used.reroot(b.nodes[1]).unwrap();
+                }
+                used.run(Budget::iterations(2_000));
+                // The way back: from the goal to the start, as a lap's next leg.
+                let (start, goal) = (scene.goal_state::<NX>(), scene.start_state::<NX>());
+                used.reset(start, goal, 11);
+                let problem = Problem { start, goal, ..Problem::from_scene(sys, scene) };
+                let mut fresh = build(kind, problem, PlannerSettings { seed: 11, ..Default::default() });
+                for p in [&mut used, &mut fresh] {
+                    p.run(Budget::iterations(6_000));
+                }
+                assert_eq!(used.iterations(), fresh.iterations(), "{kind}");
+                assert_eq!(used.witness_count(), fresh.witness_count(), "{kind}");
+                let states =
+                    |a: &dyn AnytimePlanner<NX, NU, S>| a.tree().ids().map(|i| *a.tree().state(i)).collect::<Vec<_>>();
+                assert_eq!(states(used.as_ref()), states(fresh.as_ref()), "{kind}: the same tree");
+                assert_eq!(used.best(), fresh.best(), "{kind}");
+                used.clear();
+                assert_eq!(used.tree().state(0), &start, "{kind}: clear returns to the reset's start");
+            }
+        }
+    }
+    scene("car_two_routes").visit(Check);
+    scene("di_boxes").visit(Check);
+}

@@ -78,4 +78,9 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>, P: PlannerCore<NX, NU,
         self.search_mut().clear();
         self.after_restart();
     }
+
+    fn reset(&mut self, start: State<NX>, goal: State<NX>, seed: u64) {
+        self.search_mut().reset(start, goal, seed);
+        self.after_restart();
+    }
 }

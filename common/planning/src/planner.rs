@@ -171,6 +171,11 @@ pub trait AnytimePlanner<const NX: usize, const NU: usize, S: System<NX, NU>>: S
 
     /// Forgets everything and starts again from the problem's original start.
     fn clear(&mut self);
+
+    /// Becomes what [`build`] would make for this problem from `start` to `goal` with
+    /// `seed`, keeping the tree's and the indices' allocations (a new leg of a lap, a new
+    /// search with a seed of its own): memory is taken once, not again for every search.
+    fn reset(&mut self, start: State<NX>, goal: State<NX>, seed: u64);
 }
 
 /// Builds a boxed planner of the given kind.

@@ -45,7 +45,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Search<NX, NU, S> {
     /// Back to a single root at `start`, no solutions, iteration count zero.
     pub fn restart(&mut self, start: State<NX>) {
         self.problem.start = start;
-        self.tree = Tree::new(start);
+        self.tree.reset(start);
         self.iterations = 0;
         self.improvements.clear();
         self.goal_nodes.clear();
@@ -55,6 +55,15 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Search<NX, NU, S> {
 
     pub fn clear(&mut self) {
         self.restart(self.original_start);
+    }
+
+    /// As a search newly built for the same problem from `start` to `goal` with `seed`,
+    /// keeping every allocation.
+    pub fn reset(&mut self, start: State<NX>, goal: State<NX>, seed: u64) {
+        self.problem.goal = goal;
+        self.settings.seed = seed;
+        self.original_start = start;
+        self.restart(start);
     }
 
     /// The best cost, infinite without a solution.

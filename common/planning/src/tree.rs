@@ -33,16 +33,19 @@ pub struct Tree<const NX: usize, const NU: usize> {
 impl<const NX: usize, const NU: usize> Tree<NX, NU> {
     /// A tree holding only `root`.
     pub fn new(root: State<NX>) -> Self {
-        let node = Node {
-            state: root,
+        Tree { nodes: vec![Self::root_node(root)], free: Vec::new(), root: 0, alive: 1 }
+    }
+
+    fn root_node(state: State<NX>) -> Node<NX, NU> {
+        Node {
+            state,
             control: Control::<NU>::zeros(),
             parent: None,
             children: Vec::new(),
             cost: 0.0,
             generation: 0,
             alive: true,
-        };
-        Tree { nodes: vec![node], free: Vec::new(), root: 0, alive: 1 }
+        }
     }
 
     pub fn root(&self) -> NodeId {
@@ -190,46 +193,77 @@ impl<const NX: usize, const NU: usize> Tree<NX, NU> {
         false
     }
 
+    /// Back to a single root at `root`, keeping the arena's allocation (a replanner that
+    /// restarts every lap should not give its memory back and take it again).
+    pub fn reset(&mut self, root: State<NX>) {
+        self.nodes.clear();
+        self.nodes.push(Self::root_node(root));
+        self.free.clear();
+        self.root = 0;
+        self.alive = 1;
+    }
+
     /// Makes `new_root` the root: keeps only its descendants, compacted in breadth-first
     /// order, with costs recomputed by `edge_cost(parent_state, child_state)`. Returns the
     /// map from old slot to new id (`None` for deleted nodes).
+    ///
+    /// The compaction moves nodes within the arena, so a re-root allocates 12 bytes per
+    /// slot of bookkeeping, never a second arena: the replanner's peak memory is one tree.
     pub fn reroot(
         &mut self,
         new_root: NodeId,
         edge_cost: impl Fn(&State<NX>, &State<NX>) -> f64,
     ) -> Vec<Option<NodeId>> {
         assert!(self.contains(new_root));
-        let mut map = vec![None; self.nodes.len()];
-        let mut old = std::mem::take(&mut self.nodes);
+        let slots = self.nodes.len();
+        let mut map = vec![None; slots];
         // The kept nodes in breadth-first order: their new ids.
         let mut order = vec![new_root];
         map[new_root as usize] = Some(0);
         let mut head = 0;
         while let Some(&o) = order.get(head) {
             head += 1;
-            for &c in &old[o as usize].children {
+            for &c in &self.nodes[o as usize].children {
                 map[c as usize] = Some(order.len() as NodeId);
                 order.push(c);
             }
         }
-        // Each kept node moves into place with its own child list, renumbered: no
-        // allocation per node (re-rooting a tree of 10⁴ nodes every cycle adds up).
-        let mut nodes: Vec<Node<NX, NU>> = Vec::with_capacity(order.len());
-        for &o in &order {
-            let on = &mut old[o as usize];
-            let mut children = std::mem::take(&mut on.children);
-            for c in &mut children {
+        // Each kept node swaps into its new slot: `at[slot]` is the old id now held in
+        // `slot`, `pos[old]` the slot now holding old node `old`.
+        let mut at: Vec<NodeId> = (0..slots as NodeId).collect();
+        let mut pos = at.clone();
+        for (i, &o) in order.iter().enumerate() {
+            let from = pos[o as usize] as usize;
+            if from != i {
+                self.nodes.swap(i, from);
+                let displaced = at[i];
+                at[from] = displaced;
+                pos[displaced as usize] = from as NodeId;
+                at[i] = o;
+                pos[o as usize] = i as NodeId;
+            }
+        }
+        self.nodes.truncate(order.len());
+        // Links renumbered and costs recomputed, parents before children (breadth-first).
+        for i in 0..self.nodes.len() {
+            let (before, rest) = self.nodes.split_at_mut(i);
+            let n = &mut rest[0];
+            for c in &mut n.children {
                 *c = map[*c as usize].expect("a kept node's children are kept");
             }
-            let parent = on.parent.and_then(|p| map[p as usize]).filter(|_| o != new_root);
-            let (cost, control) = match parent {
-                Some(p) => (nodes[p as usize].cost + edge_cost(&nodes[p as usize].state, &on.state), on.control),
-                None => (0.0, Control::<NU>::zeros()),
-            };
-            nodes.push(Node { state: on.state, control, parent, children, cost, generation: 0, alive: true });
+            n.generation = 0;
+            if i == 0 {
+                n.parent = None;
+                n.cost = 0.0;
+                n.control = Control::<NU>::zeros();
+            } else {
+                let p = n.parent.and_then(|p| map[p as usize]).expect("a kept node's parent is kept");
+                n.parent = Some(p);
+                let parent = &before[p as usize];
+                n.cost = parent.cost + edge_cost(&parent.state, &n.state);
+            }
         }
-        self.alive = nodes.len();
-        self.nodes = nodes;
+        self.alive = self.nodes.len();
         self.free.clear();
         self.root = 0;
         map
@@ -281,6 +315,70 @@ mod tests {
         assert_eq!(t.cost(na2), 3.0);
         assert_eq!(t.node(na2).control, Control::<1>::new(6.0));
         assert!(t.descends_from(na2, 0));
+    }
+
+    /// The in-place compaction against breadth-first order read off a copy of the tree:
+    /// random trees with freed slots reused, re-rooted at random nodes, many times over.
+    #[test]
+    fn reroot_in_place_matches_breadth_first_order() {
+        use rand::Rng;
+        let mut rng = aura_model::rng::stream(7, 0);
+        let mut t = Tree::<1, 1>::new(s(0.0));
+        for round in 0..200 {
+            for _ in 0..rng.random_range(1..60) {
+                let ids: Vec<NodeId> = t.ids().collect();
+                let parent = ids[rng.random_range(0..ids.len())];
+                let x = rng.random_range(-10.0..10.0);
+                t.add(parent, s(x), Control::<1>::new(x), 1.0);
+            }
+            for _ in 0..rng.random_range(0..10) {
+                let leaves: Vec<NodeId> = t.ids().filter(|&i| i != t.root() && t.node(i).children.is_empty()).collect();
+                if let Some(&leaf) = leaves.get(rng.random_range(0..leaves.len().max(1))) {
+                    t.remove_leaf(leaf);
+                }
+            }
+            let before = t.clone();
+            let ids: Vec<NodeId> = before.ids().collect();
+            let new_root = ids[rng.random_range(0..ids.len())];
+            let mut order = vec![new_root];
+            let mut head = 0;
+            while let Some(&o) = order.get(head) {
+                head += 1;
+                order.extend(before.node(o).children.iter().copied());
+            }
+            let map = t.reroot(new_root, line);
+            assert_eq!(t.len(), order.len(), "round {round}");
+            assert_eq!(t.slots(), order.len(), "round {round}: compacted");
+            for (new, &old) in order.iter().enumerate() {
+                assert_eq!(map[old as usize], Some(new as NodeId));
+                let (n, o) = (t.node(new as NodeId), before.node(old));
+                assert_eq!(n.state, o.state);
+                let children: Vec<_> = o.children.iter().map(|&c| map[c as usize].unwrap()).collect();
+                assert_eq!(n.children, children, "round {round}: children in order");
+                match n.parent {
+                    None => assert_eq!((new, n.cost), (0, 0.0)),
+                    Some(p) => {
+                        assert_eq!(Some(p), map[o.parent.unwrap() as usize]);
+                        assert_eq!(n.control, o.control);
+                        assert_eq!(n.cost, t.cost(p) + line(t.state(p), &n.state));
+                    }
+                }
+            }
+            assert_eq!(map.iter().flatten().count(), order.len());
+        }
+    }
+
+    #[test]
+    fn reset_keeps_the_arena() {
+        let mut t = Tree::<1, 1>::new(s(0.0));
+        for i in 0..100 {
+            t.add(0, s(i as f64), Control::<1>::zeros(), 1.0);
+        }
+        let capacity = t.nodes.capacity();
+        t.reset(s(5.0));
+        assert_eq!((t.len(), t.slots(), t.root()), (1, 1, 0));
+        assert_eq!(t.state(0), &s(5.0));
+        assert_eq!(t.nodes.capacity(), capacity);
     }
 
     #[test]

@@ -18,6 +18,7 @@ pub mod convert;
 pub mod decide;
 pub mod error;
 pub mod executor;
+pub mod heap;
 pub mod inprocess;
 pub mod mppi;
 pub mod node;

@@ -165,10 +165,11 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
         }
     }
 
-    /// A new planner, with no tree yet, for `problem` with `seed`.
-    fn replace_planner(&mut self, problem: Problem<NX, NU, S>, seed: u64) {
-        let settings = PlannerSettings { seed, ..PlannerSettings::default() };
-        self.planner = build(self.scenario.file.planner, problem, settings);
+    /// A new search from `start` to `goal` with `seed`, with no tree yet. The planner is
+    /// reset in place rather than built anew: its indices (tens of MB of grid on the
+    /// shipped scenes) are allocated once, and no second planner ever stands beside it.
+    fn new_search(&mut self, start: State<NX>, goal: State<NX>, seed: u64) {
+        self.planner.reset(start, goal, seed);
         self.has_tree = false;
     }
 
@@ -186,8 +187,8 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
             let goal = from_bus::<NX>(&t.goal);
             if goal != self.planner.problem().goal {
                 // A new leg of a run of several laps: a new problem, so a new tree.
-                tracing::info!(goal = ?goal.as_slice(), "new goal: a new planner");
-                self.replace_planner(Problem { goal, start: root, ..self.planner.problem().clone() }, seed);
+                tracing::info!(goal = ?goal.as_slice(), "new goal: a new search");
+                self.new_search(root, goal, seed);
             }
         }
         if t.kind == TARGET_RESTART && self.has_tree && self.planner.tree().len() >= max_nodes {
@@ -196,7 +197,8 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
             self.fresh_at_cap += 1;
             tracing::warn!(nodes = self.planner.tree().len(), "a restart with a full tree: a new search");
             let seed = seed.wrapping_add(self.fresh_at_cap.wrapping_mul(0x9E37_79B9_7F4A_7C15));
-            self.replace_planner(Problem { start: root, ..self.planner.problem().clone() }, seed);
+            let goal = self.planner.problem().goal;
+            self.new_search(root, goal, seed);
         }
         let f = &self.scenario.file;
         let planner = &mut self.planner;
@@ -288,6 +290,8 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
 impl service::SystemBody for Job {
     fn run<const NX: usize, const NU: usize, S: System<NX, NU>>(ctx: Ctx, system: &S, _scene: &Scene) -> Result<Exit> {
         let f = &ctx.scenario.file;
+        let reserve = reserve_heap(f.replan.reserve_mib);
+        let mut heap_outgrew = false;
         let mut core = ReplannerCore::<NX, NU, S>::new(system, &ctx.scenario);
         let targets = ctx.bus.slice_inbox::<TargetHeader, Edge>(&names::TARGET)?;
         let out = ctx.bus.slice_outbox::<PlanSetHeader, PlanEntry>(
@@ -363,6 +367,18 @@ impl service::SystemBody for Job {
                     tree_nodes: a.tree_nodes,
                 });
                 tracing::info!(plans = a.plans, "plan set sent");
+                if let (Some(reserved), false) = (reserve, heap_outgrew) {
+                    let end = crate::heap::heap_end().unwrap_or(0);
+                    if end > reserved {
+                        heap_outgrew = true;
+                        tracing::warn!(
+                            past_reserve_mib = (end - reserved) >> 20,
+                            reserve_mib = f.replan.reserve_mib,
+                            tree_nodes = a.tree_nodes,
+                            "the heap outgrew replan.reserve_mib: resident memory grows from here; raise it"
+                        );
+                    }
+                }
             }
             Ok(Step::idle(0))
         });
@@ -372,6 +388,22 @@ impl service::SystemBody for Job {
         std::mem::forget(core);
         exit
     }
+}
+
+/// Takes `mib` of heap for good (see `heap.rs`); the heap's end then, `None` for none.
+fn reserve_heap(mib: u64) -> Option<usize> {
+    if mib == 0 {
+        return None;
+    }
+    let start = Instant::now();
+    let end = crate::heap::reserve((mib << 20) as usize);
+    match end {
+        Some(_) => tracing::info!(mib, ms = start.elapsed().as_millis() as u64, "heap reserved"),
+        None => {
+            tracing::warn!(mib, "replan.reserve_mib: this C library cannot keep a reserve (glibc only); none taken")
+        }
+    }
+    end
 }
 
 #[cfg(test)]

@@ -135,6 +135,13 @@ pub struct Replan {
     /// seconds does not (at most the scene format's `MAX_TREE_NODES`).
     #[serde(default = "default_max_nodes")]
     pub max_nodes: u64,
+    /// Heap (MiB) the replanner takes at start and never gives back, 0 for none: its
+    /// resident memory is then flat from the first cycle and no cycle page-faults (see
+    /// `heap.rs`). The tree and its indices are carved from it, so it should hold their
+    /// peak; the replanner warns once if its heap outgrows it. Off by default: a reserve
+    /// for the default `max_nodes` would be about 0.5 GB per run.
+    #[serde(default)]
+    pub reserve_mib: u64,
 }
 
 /// About 0.5 GB of tree at the measured ≤ 512 B per node: with the index grids' worst case
@@ -736,6 +743,7 @@ fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> {
     seconds("replan.restart_seconds", f.replan.restart_seconds)?;
     at_least_one("replan.max_nodes", f.replan.max_nodes)?;
     at_most("replan.max_nodes", f.replan.max_nodes as f64, MAX_TREE_NODES as f64)?;
+    at_most("replan.reserve_mib", f.replan.reserve_mib as f64, (aura_model::scene::MEMORY_BUDGET >> 20) as f64)?;
     at_least_one("optimise.samples", f.optimise.samples as u64)?;
     at_least_one("optimise.steps", f.optimise.steps as u64)?;
     positive("optimise.learning_rate", f.optimise.learning_rate)?;
