@@ -5,10 +5,10 @@
 //! Without it the replanner's resident memory follows its tree: the allocator returns freed
 //! pages and faults them in again as the tree regrows (73–103 MiB over a soak whose tree is
 //! capped at 100 000 nodes). With it, glibc keeps one arena for every thread, never trims
-//! it, serves large blocks from it too (no separate mappings), and the reserve is touched once at start: the
-//! resident size is the reserve from the first cycle on, as long as the heap fits in it
-//! ([`heap_end`] tells, and the replanner warns once when it does not), and no cycle
-//! takes a page fault for a node. Why not a crate: the allocators on crates.io (mimalloc,
+//! it, serves large blocks from it too (no separate mappings), and the reserve is touched
+//! once at start: the resident size is the reserve from the first cycle on, as long as the
+//! heap fits in it ([`heap_end`] tells, and the replanner warns once when it does not), and
+//! no cycle takes a page fault for a node. Why not a crate: the allocators on crates.io (mimalloc,
 //! jemalloc) are C builds that return memory by design; this is three `mallopt` calls.
 
 /// The end of the heap (the program break): with a reserve taken, every allocation comes
@@ -20,8 +20,9 @@ pub fn heap_end() -> Option<usize> {
 }
 
 /// Sets the allocator to keep freed memory in one arena and touches `bytes` of it.
-/// Returns the heap's end after it (see [`heap_end`]), `None` where it cannot (glibc only). Call it on the main thread before any other
-/// thread exists: a thread that has allocated already keeps an arena of its own.
+/// Returns the heap's end after it (see [`heap_end`]), `None` where it cannot (glibc
+/// only). Call it on the main thread before any other thread exists: a thread that has
+/// allocated already keeps an arena of its own.
 /// (Tested with the replanner process, `tests/tests/heap_reserve.rs`.)
 pub fn reserve(bytes: usize) -> Option<usize> {
     imp::reserve(bytes)

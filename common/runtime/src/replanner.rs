@@ -290,8 +290,8 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
 impl service::SystemBody for Job {
     fn run<const NX: usize, const NU: usize, S: System<NX, NU>>(ctx: Ctx, system: &S, _scene: &Scene) -> Result<Exit> {
         let f = &ctx.scenario.file;
-        let reserve = reserve_heap(f.replan.reserve_mib);
-        let mut heap_outgrew = false;
+        // The heap's end once reserved; `None` again after the one warning that it outgrew.
+        let mut reserve = reserve_heap(f.replan.reserve_mib);
         let mut core = ReplannerCore::<NX, NU, S>::new(system, &ctx.scenario);
         let targets = ctx.bus.slice_inbox::<TargetHeader, Edge>(&names::TARGET)?;
         let out = ctx.bus.slice_outbox::<PlanSetHeader, PlanEntry>(
@@ -367,10 +367,10 @@ impl service::SystemBody for Job {
                     tree_nodes: a.tree_nodes,
                 });
                 tracing::info!(plans = a.plans, "plan set sent");
-                if let (Some(reserved), false) = (reserve, heap_outgrew) {
+                if let Some(reserved) = reserve {
                     let end = crate::heap::heap_end().unwrap_or(0);
                     if end > reserved {
-                        heap_outgrew = true;
+                        reserve = None;
                         tracing::warn!(
                             past_reserve_mib = (end - reserved) >> 20,
                             reserve_mib = f.replan.reserve_mib,
