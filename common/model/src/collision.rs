@@ -15,11 +15,18 @@ impl Obstacle {
     /// Distance from `p` to the obstacle (zero inside), over the first `dims` coordinates.
     #[inline]
     pub fn distance(&self, p: &[f64; 3], dims: usize) -> f64 {
+        self.box_distance(p, p, dims)
+    }
+
+    /// Distance from the axis-aligned box [`lo`, `hi`] to the obstacle (zero where they
+    /// meet), over the first `dims` coordinates.
+    #[inline]
+    pub fn box_distance(&self, lo: &[f64; 3], hi: &[f64; 3], dims: usize) -> f64 {
         match self {
             Obstacle::Box { min, max } => {
                 let mut s = 0.0;
                 for i in 0..dims {
-                    let d = (min[i] - p[i]).max(p[i] - max[i]).max(0.0);
+                    let d = (min[i] - hi[i]).max(lo[i] - max[i]).max(0.0);
                     s += d * d;
                 }
                 s.sqrt()
@@ -27,7 +34,8 @@ impl Obstacle {
             Obstacle::Ball { center, radius } => {
                 let mut s = 0.0;
                 for i in 0..dims {
-                    s += (p[i] - center[i]).powi(2);
+                    let d = (lo[i] - center[i]).max(center[i] - hi[i]).max(0.0);
+                    s += d * d;
                 }
                 (s.sqrt() - radius).max(0.0)
             }
@@ -55,6 +63,13 @@ impl CollisionWorld {
             }
         }
         self.obstacles.iter().all(|o| o.distance(p, self.dims) > self.robot_radius)
+    }
+
+    /// Whether the robot stays inside the bounds and more than its radius plus `margin`
+    /// from every obstacle wherever its centre lies in the box [`lo`, `hi`].
+    pub fn box_clear(&self, lo: &[f64; 3], hi: &[f64; 3], margin: f64) -> bool {
+        (0..self.dims).all(|i| lo[i] >= self.min[i] && hi[i] <= self.max[i])
+            && self.obstacles.iter().all(|o| o.box_distance(lo, hi, self.dims) > self.robot_radius + margin)
     }
 
     /// Why `p` is invalid, or `None` if it is valid (for error messages).
@@ -88,6 +103,45 @@ mod tests {
         assert!((b.distance(&[2.0, 2.0, 0.0], 2) - 2f64.sqrt()).abs() < 1e-12);
         let c = Obstacle::Ball { center: [0.0, 0.0, 1.0], radius: 0.5 };
         assert!((c.distance(&[0.0, 0.0, 2.0], 3) - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn box_distance_is_the_nearest_point_of_the_box() {
+        // Against points sampled in the box: the box's distance is their minimum.
+        let obstacles = [
+            Obstacle::Box { min: [0.0, 0.0, 0.0], max: [1.0, 1.0, 1.0] },
+            Obstacle::Ball { center: [0.5, -1.0, 0.2], radius: 0.3 },
+        ];
+        let (lo, hi) = ([1.2, -0.4, 0.3], [1.9, 0.6, 0.8]);
+        for o in &obstacles {
+            let mut nearest = f64::INFINITY;
+            for a in 0..=20 {
+                for b in 0..=20 {
+                    for c in 0..=20 {
+                        let t = |k: usize, i: usize| lo[i] + (hi[i] - lo[i]) * k as f64 / 20.0;
+                        nearest = nearest.min(o.distance(&[t(a, 0), t(b, 1), t(c, 2)], 3));
+                    }
+                }
+            }
+            assert!((o.box_distance(&lo, &hi, 3) - nearest).abs() < 1e-9, "{o:?}");
+        }
+    }
+
+    #[test]
+    fn box_clear_needs_bounds_radius_and_margin() {
+        let w = CollisionWorld {
+            dims: 2,
+            min: [-1.0, -1.0, 0.0],
+            max: [1.0, 1.0, 0.0],
+            robot_radius: 0.1,
+            obstacles: vec![Obstacle::Box { min: [0.5, -0.2, 0.0], max: [0.7, 0.2, 0.0] }],
+        };
+        let (lo, hi) = ([0.0, 0.0, 0.0], [0.35, 0.0, 0.0]);
+        assert!(w.box_clear(&lo, &hi, 0.0));
+        assert!(w.box_clear(&lo, &hi, 0.04));
+        assert!(!w.box_clear(&lo, &hi, 0.06));
+        assert!(!w.box_clear(&[0.0, 0.0, 0.0], &[0.42, 0.0, 0.0], 0.0));
+        assert!(!w.box_clear(&[-1.2, 0.5, 0.0], &[-0.5, 0.5, 0.0], 0.0));
     }
 
     #[test]

@@ -125,6 +125,30 @@ impl System<6, 3> for DoubleIntegrator {
         3
     }
 
+    /// Each axis brakes on its own at the full deceleration its bounds allow, so it moves
+    /// monotonically by v·|v| / 2a: the path stays in the box between here and the stop.
+    /// An axis that cannot decelerate (a bound that excludes braking) never stops.
+    fn stopping_box(&self, x: &State<6>) -> ([f64; 3], [f64; 3]) {
+        let (mut lo, mut hi) = ([x[0], x[1], x[2]], [x[0], x[1], x[2]]);
+        for i in 0..3 {
+            let v = x[i + 3];
+            let brake = if v > 0.0 { -self.acceleration[0] } else { self.acceleration[1] };
+            let travel = if v == 0.0 {
+                0.0
+            } else if brake > 0.0 {
+                v * v / (2.0 * brake)
+            } else {
+                f64::INFINITY
+            };
+            if v > 0.0 {
+                hi[i] += travel;
+            } else {
+                lo[i] -= travel;
+            }
+        }
+        (lo, hi)
+    }
+
     /// (w_p·p, w_v·v): w_p‖Δp‖ + w_v‖Δv‖ ≥ √((w_p‖Δp‖)² + (w_v‖Δv‖)²), the Euclidean
     /// distance of these points.
     #[inline]
@@ -181,6 +205,43 @@ mod tests {
             position_weight: 1.0,
             velocity_weight: 1.0,
         }
+    }
+
+    #[test]
+    fn stopping_box_holds_the_braking_path() {
+        // Braking each axis at the full deceleration: every point of the path, sampled
+        // finely, lies in the box, and its far corner is the stop itself.
+        let d = di();
+        let mut r = rng::stream(4, 0);
+        for _ in 0..200 {
+            let x = d.sample_state(&mut r, &[-1.0; 3], &[1.0; 3]);
+            let (lo, hi) = d.stopping_box(&x);
+            let mut p = x;
+            for _ in 0..4000 {
+                let u = Control::<3>::from_fn(|i, _| match p[i + 3] {
+                    v if v > 0.0 => -0.2,
+                    v if v < 0.0 => 0.2,
+                    _ => 0.0,
+                });
+                // Stop an axis exactly rather than overshoot zero velocity.
+                let mut next = d.propagate(&p, &u, 1e-3);
+                for i in 0..3 {
+                    if next[i + 3] * p[i + 3] < 0.0 {
+                        next[i + 3] = 0.0;
+                    }
+                }
+                p = next;
+                for i in 0..3 {
+                    assert!(p[i] >= lo[i] - 1e-6 && p[i] <= hi[i] + 1e-6, "{x} left its stopping box at {p}");
+                }
+            }
+            for i in 0..3 {
+                let stop = if x[i + 3] > 0.0 { hi[i] } else { lo[i] };
+                assert_relative_eq!(p[i], stop, epsilon = 2e-4);
+            }
+        }
+        let at_rest = State::<6>::from_column_slice(&[0.3, 0.2, 0.1, 0.0, 0.0, 0.0]);
+        assert_eq!(d.stopping_box(&at_rest), ([0.3, 0.2, 0.1], [0.3, 0.2, 0.1]));
     }
 
     #[test]

@@ -137,6 +137,16 @@ pub trait System<const NX: usize, const NU: usize>: Clone + Send + Sync + std::f
     /// The workspace position of a state (z = 0 for planar systems).
     fn position(&self, x: &State<NX>) -> [f64; 3];
 
+    /// The box of workspace positions the robot passes through when it brakes from `x` to a
+    /// stop at full effort: `(lo, hi)`. A system whose speed is a control (the car) or that
+    /// moves only while pushed stops at once, so the default is its own position. A braking
+    /// margin (`Problem::stop_margin`) keeps this box clear of obstacles at every planned
+    /// state, so that noise cannot carry the robot into a state with no way out.
+    fn stopping_box(&self, x: &State<NX>) -> ([f64; 3], [f64; 3]) {
+        let p = self.position(x);
+        (p, p)
+    }
+
     /// Number of workspace dimensions (2 for planar, 3 for spatial systems).
     fn workspace_dims(&self) -> usize;
 

@@ -274,3 +274,37 @@ fn reset_equals_a_new_planner() {
     scene("car_two_routes").visit(Check);
     scene("di_boxes").visit(Check);
 }
+
+/// A braking margin: every state a planner adds can brake to a stop that far clear of the
+/// obstacles, and every planner still solves both scenes. Without it, some double-integrator
+/// states cannot: the check is what keeps them out.
+#[test]
+fn a_stop_margin_keeps_every_planned_state_able_to_stop() {
+    const MARGIN: f64 = 0.02;
+    struct Check;
+    impl SystemVisitor for Check {
+        type Output = ();
+        fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, sys: &S, scene: &Scene) {
+            let unable = |p: &dyn AnytimePlanner<NX, NU, S>| {
+                let t = p.tree();
+                t.ids().filter(|&id| id != t.root() && !p.problem().can_stop(t.state(id), MARGIN)).count()
+            };
+            for kind in PlannerKind::ALL {
+                let settings = PlannerSettings { seed: 5, ..Default::default() };
+                let problem = Problem::from_scene(sys, scene).with_stop_margin(Some(MARGIN));
+                let mut p = build(kind, problem, settings);
+                assert!(solve(p.as_mut(), SOLVE_BUDGET), "{kind} with a stop margin: no solution on {}", scene.name);
+                p.run(Budget::iterations(10_000));
+                assert_eq!(unable(p.as_ref()), 0, "{kind} on {}", scene.name);
+                check_tree(p.as_ref());
+                if scene.name == "di_boxes" {
+                    let mut free = planner(kind, sys, scene, settings);
+                    free.run(Budget::iterations(p.iterations()));
+                    assert!(unable(free.as_ref()) > 0, "{kind}: without the margin every state could stop anyway");
+                }
+            }
+        }
+    }
+    scene("car_two_routes").visit(Check);
+    scene("di_boxes").visit(Check);
+}

@@ -16,6 +16,10 @@ pub struct Problem<const NX: usize, const NU: usize, S: System<NX, NU>> {
     /// Probability of sampling the goal state instead of a uniform state.
     pub goal_bias: f64,
     pub sst: SstParams,
+    /// A braking margin, metres: every edge's end state must be able to brake to a stop
+    /// ([`System::stopping_box`]) at least this far beyond the robot's radius from every
+    /// obstacle, inside the bounds. `None`: edges are checked along their length only.
+    pub stop_margin: Option<f64>,
 }
 
 impl<const NX: usize, const NU: usize, S: System<NX, NU>> Problem<NX, NU, S> {
@@ -31,12 +35,18 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Problem<NX, NU, S> {
             collision_step: scene.collision_step,
             goal_bias: scene.sst.goal_bias,
             sst: scene.sst,
+            stop_margin: None,
         }
     }
 
     /// The same problem from another start state (a restart plan).
     pub fn with_start(&self, start: State<NX>) -> Self {
         Problem { start, ..self.clone() }
+    }
+
+    /// The same problem with a braking margin (see [`Problem::stop_margin`]).
+    pub fn with_stop_margin(self, stop_margin: Option<f64>) -> Self {
+        Problem { stop_margin, ..self }
     }
 
     /// Whether a single state is valid.
@@ -60,11 +70,18 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Problem<NX, NU, S> {
             end = Some(*p);
             self.state_valid(p)
         });
-        if valid {
-            end
-        } else {
-            None
+        match (valid, end, self.stop_margin) {
+            (true, Some(end), Some(margin)) => self.can_stop(&end, margin).then_some(end),
+            (true, end, None) => end,
+            _ => None,
         }
+    }
+
+    /// Whether the robot can brake from `x` to a stop `margin` clear of every obstacle.
+    #[inline]
+    pub fn can_stop(&self, x: &State<NX>, margin: f64) -> bool {
+        let (lo, hi) = self.system.stopping_box(x);
+        self.world.box_clear(&lo, &hi, margin)
     }
 
     /// Metric distance to the goal state.

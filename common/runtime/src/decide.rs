@@ -164,6 +164,7 @@ mod tests {
             collision_step: 0.1,
             goal_bias: 0.05,
             sst: SstParams { selection_radius: 0.3, pruning_radius: 0.1, goal_bias: 0.05 },
+            stop_margin: None,
         }
     }
 

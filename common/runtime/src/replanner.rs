@@ -158,7 +158,11 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
         let f = &scenario.file;
         let settings = PlannerSettings { seed: f.seed, ..PlannerSettings::default() };
         ReplannerCore {
-            planner: build(f.planner, Problem::from_scene(system, &scenario.scene), settings),
+            planner: build(
+                f.planner,
+                Problem::from_scene(system, &scenario.scene).with_stop_margin(f.replan.stop_margin),
+                settings,
+            ),
             scenario: scenario.clone(),
             has_tree: false,
             fresh_at_cap: 0,
@@ -533,5 +537,37 @@ mod tests {
         scenario.file.replan.max_nodes = 500;
         let scene = scenario.scene.clone();
         scene.visit(FullTreeRestartsAnew(scenario));
+    }
+
+    /// `replan.stop_margin` reaches the replanner's planner: every state its plans hold
+    /// can brake to a stop that far clear of the obstacles.
+    struct MarginReachesThePlanner(Scenario);
+    impl SystemVisitor for MarginReachesThePlanner {
+        type Output = ();
+        fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) {
+            let target = TargetHeader {
+                kind: TARGET_RESTART,
+                root: to_bus(&State::<NX>::from_column_slice(&scene.start)),
+                planner_iterations: 20_000,
+                ..Default::default()
+            };
+            let mut core = ReplannerCore::new(system, &self.0);
+            assert_eq!(core.planner.problem().stop_margin, Some(0.03));
+            core.answer(&target).unwrap();
+            let (tree, problem) = (core.planner.tree(), core.planner.problem());
+            assert!(tree.len() > 1000);
+            for id in tree.ids().filter(|&id| id != tree.root()) {
+                assert!(problem.can_stop(tree.state(id), 0.03), "node {id} cannot stop clear");
+            }
+        }
+    }
+
+    #[test]
+    fn the_stop_margin_reaches_the_planner() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenarios/di_boxes.toml");
+        let mut scenario = Scenario::load(&path).expect("test scenario");
+        scenario.file.replan.stop_margin = Some(0.03);
+        let scene = scenario.scene.clone();
+        scene.visit(MarginReachesThePlanner(scenario));
     }
 }

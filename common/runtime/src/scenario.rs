@@ -142,6 +142,14 @@ pub struct Replan {
     /// for the default `max_nodes` would be about 0.5 GB per run.
     #[serde(default)]
     pub reserve_mib: u64,
+    /// A braking margin, metres, for every plan the replanner makes (offline, per cycle,
+    /// restart): each planned state must be able to brake to a stop at least this far
+    /// beyond the robot's radius from every obstacle. Plant noise then cannot carry the
+    /// robot from a planned state into one from which every control collides. A system
+    /// that stops at once (the car, pushing) gets this much extra clearance at each
+    /// state. Absent: no braking check.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stop_margin: Option<f64>,
 }
 
 /// About 0.5 GB of tree at the measured ≤ 512 B per node: with the index grids' worst case
@@ -744,6 +752,12 @@ fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> {
     at_least_one("replan.max_nodes", f.replan.max_nodes)?;
     at_most("replan.max_nodes", f.replan.max_nodes as f64, MAX_TREE_NODES as f64)?;
     at_most("replan.reserve_mib", f.replan.reserve_mib as f64, (aura_model::scene::MEMORY_BUDGET >> 20) as f64)?;
+    if let Some(m) = f.replan.stop_margin {
+        if !(m.is_finite() && m >= 0.0) {
+            return e("replan.stop_margin", format!("must be a finite number >= 0 (metres), got {m}"));
+        }
+        at_most("replan.stop_margin", m, MAGNITUDE)?;
+    }
     at_least_one("optimise.samples", f.optimise.samples as u64)?;
     at_least_one("optimise.steps", f.optimise.steps as u64)?;
     positive("optimise.learning_rate", f.optimise.learning_rate)?;
