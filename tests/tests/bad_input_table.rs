@@ -1342,6 +1342,13 @@ fn rows() -> Vec<Row> {
         &with(&["--iterations", "1000000000000"]),
         flag_refused(&[PLAN_BAD_INPUT], "--iterations", "at most"),
     ));
+    for (name, argv) in [
+        ("--stop-margin=-0.1", ["--iterations", "10", "--stop-margin=-0.1", "--quiet"]),
+        ("--stop-margin nan", ["--iterations", "10", "--stop-margin", "nan"]),
+        ("--stop-margin inf", ["--iterations", "10", "--stop-margin", "inf"]),
+    ] {
+        add(p(name, &with(&argv), flag_refused(&[PLAN_BAD_INPUT], "--stop-margin", "[0, 1e6]")));
+    }
     add(p(
         "--batch 0",
         &with(&["--iterations", "10", "--batch", "0"]),

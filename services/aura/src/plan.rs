@@ -39,6 +39,10 @@ pub struct PlanArgs {
     /// Propose each batch in parallel (rayon; threads from RAYON_NUM_THREADS or all cores).
     #[arg(long)]
     pub parallel: bool,
+    /// A braking margin, metres: every planned state must be able to brake to a stop this
+    /// far clear of the obstacles (as a scenario's `[replan] stop_margin`).
+    #[arg(long)]
+    pub stop_margin: Option<f64>,
     /// Hide the progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -83,6 +87,12 @@ pub fn run(args: PlanArgs) -> Result<ExitCode> {
         "--batch must be between 1 and {MAX_BATCH} (a batch holds that many proposals at once), got {}",
         args.batch
     );
+    if let Some(m) = args.stop_margin {
+        anyhow::ensure!(
+            (0.0..=1e6).contains(&m),
+            "--stop-margin must be a number of metres in [0, 1e6], got {m}"
+        );
+    }
     let scene = Scene::load(&args.scene)?;
     let per_edge = (scene.control_duration / scene.collision_step).ceil() * scene.world.obstacles.len().max(1) as f64;
     let per_iteration = per_edge + ITERATION_BASE_TESTS;
@@ -111,7 +121,7 @@ impl SystemVisitor for PlanJob<'_> {
     fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) -> Result<bool> {
         let a = self.args;
         let settings = PlannerSettings { seed: a.seed, batch: a.batch, parallel: a.parallel, ..Default::default() };
-        let mut planner = build(a.planner, Problem::from_scene(system, scene), settings);
+        let mut planner = build(a.planner, Problem::from_scene(system, scene).with_stop_margin(a.stop_margin), settings);
         let bar = progress_bar(a);
         let limit = Limit { seconds: a.time, iterations: a.iterations };
         let record = run_recorded_capped(planner.as_mut(), limit, MAX_TREE_NODES, |t, it, cost| {
@@ -191,6 +201,7 @@ fn plan_json<const NX: usize, const NU: usize, S: System<NX, NU>>(
         "seed": a.seed,
         "batch": a.batch,
         "parallel": a.parallel,
+        "stop_margin": a.stop_margin,
         "iterations": r.iterations,
         "seconds": r.seconds,
         "iterations_per_second": r.iterations_per_second,
