@@ -65,11 +65,14 @@ impl CollisionWorld {
         self.obstacles.iter().all(|o| o.distance(p, self.dims) > self.robot_radius)
     }
 
-    /// Whether the robot stays inside the bounds and more than its radius plus `margin`
-    /// from every obstacle wherever its centre lies in the box [`lo`, `hi`].
-    pub fn box_clear(&self, lo: &[f64; 3], hi: &[f64; 3], margin: f64) -> bool {
-        (0..self.dims).all(|i| lo[i] >= self.min[i] && hi[i] <= self.max[i])
-            && self.obstacles.iter().all(|o| o.box_distance(lo, hi, self.dims) > self.robot_radius + margin)
+    /// How far the robot's centre may be from the box [`lo`, `hi`] before it leaves the
+    /// bounds or comes within its radius of an obstacle: the least of the box's distances
+    /// to each bound (negative outside) and to each obstacle less the radius (at most −radius
+    /// where they meet).
+    pub fn box_spare(&self, lo: &[f64; 3], hi: &[f64; 3]) -> f64 {
+        let bounds =
+            (0..self.dims).map(|i| (lo[i] - self.min[i]).min(self.max[i] - hi[i])).fold(f64::INFINITY, f64::min);
+        self.obstacles.iter().map(|o| o.box_distance(lo, hi, self.dims) - self.robot_radius).fold(bounds, f64::min)
     }
 
     /// Why `p` is invalid, or `None` if it is valid (for error messages).
@@ -128,7 +131,7 @@ mod tests {
     }
 
     #[test]
-    fn box_clear_needs_bounds_radius_and_margin() {
+    fn box_spare_is_the_nearest_bound_or_obstacle_less_the_radius() {
         let w = CollisionWorld {
             dims: 2,
             min: [-1.0, -1.0, 0.0],
@@ -136,12 +139,12 @@ mod tests {
             robot_radius: 0.1,
             obstacles: vec![Obstacle::Box { min: [0.5, -0.2, 0.0], max: [0.7, 0.2, 0.0] }],
         };
-        let (lo, hi) = ([0.0, 0.0, 0.0], [0.35, 0.0, 0.0]);
-        assert!(w.box_clear(&lo, &hi, 0.0));
-        assert!(w.box_clear(&lo, &hi, 0.04));
-        assert!(!w.box_clear(&lo, &hi, 0.06));
-        assert!(!w.box_clear(&[0.0, 0.0, 0.0], &[0.42, 0.0, 0.0], 0.0));
-        assert!(!w.box_clear(&[-1.2, 0.5, 0.0], &[-0.5, 0.5, 0.0], 0.0));
+        let spare = |lo: [f64; 3], hi: [f64; 3]| w.box_spare(&lo, &hi);
+        assert!((spare([0.0, 0.0, 0.0], [0.35, 0.0, 0.0]) - 0.05).abs() < 1e-12, "the obstacle, 0.15 away");
+        assert!((spare([0.0, 0.0, 0.0], [0.42, 0.0, 0.0]) + 0.02).abs() < 1e-12, "within the radius");
+        assert!((spare([0.5, 0.5, 0.0], [0.6, 0.5, 0.0]) - 0.2).abs() < 1e-12, "past the obstacle: 0.3 above it");
+        assert!((spare([-1.2, 0.9, 0.0], [-0.5, 0.9, 0.0]) + 0.2).abs() < 1e-12, "outside the bounds");
+        assert!((spare([-0.2, 0.95, 0.0], [-0.1, 0.95, 0.0]) - 0.05).abs() < 1e-12, "the upper bound");
     }
 
     #[test]

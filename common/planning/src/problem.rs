@@ -18,7 +18,8 @@ pub struct Problem<const NX: usize, const NU: usize, S: System<NX, NU>> {
     pub sst: SstParams,
     /// A braking margin, metres: every edge's end state must be able to brake to a stop
     /// ([`System::stopping_box`]) at least this far beyond the robot's radius from every
-    /// obstacle, inside the bounds. `None`: edges are checked along their length only.
+    /// obstacle and this far inside the bounds, or no closer than its start where that is
+    /// already inside. `None`: edges are checked along their length only.
     pub stop_margin: Option<f64>,
 }
 
@@ -71,17 +72,38 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Problem<NX, NU, S> {
             self.state_valid(p)
         });
         match (valid, end, self.stop_margin) {
-            (true, Some(end), Some(margin)) => self.can_stop(&end, margin).then_some(end),
+            (true, Some(end), Some(margin)) => self.keeps_braking_margin(x, &end, margin).then_some(end),
             (true, end, None) => end,
             _ => None,
         }
     }
 
-    /// Whether the robot can brake from `x` to a stop `margin` clear of every obstacle.
+    /// An edge from `from` to `end` keeps the braking margin if `end` can brake to a stop
+    /// `margin` clear, or, from a state already inside the margin (an observed state the
+    /// noise carried there, a start beside a wall), if it is no closer than `from`: a
+    /// restart plan can then lead out of the margin rather than find no edge at all.
+    #[inline]
+    fn keeps_braking_margin(&self, from: &State<NX>, end: &State<NX>, margin: f64) -> bool {
+        let spare = self.braking_spare(end);
+        // Rounding: the stop of a full-braking edge's end is the stop of its start, computed
+        // along another path.
+        spare >= margin || spare >= self.braking_spare(from) - 1e-9
+    }
+
+    /// How much clearance the robot has left once it brakes from `x` to a stop: the
+    /// [`CollisionWorld::box_spare`] of its [`System::stopping_box`] (negative: it cannot
+    /// brake clear of everything).
+    #[inline]
+    pub fn braking_spare(&self, x: &State<NX>) -> f64 {
+        let (lo, hi) = self.system.stopping_box(x);
+        self.world.box_spare(&lo, &hi)
+    }
+
+    /// Whether the robot can brake from `x` to a stop at least `margin` clear of every
+    /// obstacle and bound.
     #[inline]
     pub fn can_stop(&self, x: &State<NX>, margin: f64) -> bool {
-        let (lo, hi) = self.system.stopping_box(x);
-        self.world.box_clear(&lo, &hi, margin)
+        self.braking_spare(x) >= margin
     }
 
     /// Metric distance to the goal state.
@@ -106,5 +128,56 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Problem<NX, NU, S> {
     #[inline]
     pub fn cost_to_go_lower_bound(&self, x: &State<NX>) -> f64 {
         (self.goal_distance(x) - self.goal_radius).max(0.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use aura_model::{DoubleIntegrator, Obstacle};
+
+    /// A double integrator heading at 0.3 m/s for a wall that spans the workspace, 1 cm
+    /// inside a 2 cm margin: only full braking keeps its spare clearance, and no edge
+    /// reaches the margin, so that edge is the way out.
+    #[test]
+    fn a_state_inside_the_margin_may_only_brake_out_of_it() {
+        let problem = Problem {
+            system: DoubleIntegrator {
+                velocity: [-0.5, 0.5],
+                acceleration: [-0.2, 0.2],
+                position_weight: 1.0,
+                velocity_weight: 1.0,
+            },
+            world: CollisionWorld {
+                dims: 3,
+                min: [-3.0, -3.0, 0.0],
+                max: [3.0, 3.0, 3.0],
+                robot_radius: 0.05,
+                obstacles: vec![Obstacle::Box { min: [1.0, -3.0, 0.0], max: [2.0, 3.0, 3.0] }],
+            },
+            start: State::<6>::zeros(),
+            goal: State::<6>::zeros(),
+            goal_radius: 0.1,
+            control_duration: 1.0,
+            collision_step: 0.05,
+            goal_bias: 0.05,
+            sst: SstParams { selection_radius: 0.5, pruning_radius: 0.1, goal_bias: 0.05 },
+            stop_margin: Some(0.02),
+        };
+        // Braking stops it 0.225 m on: 0.01 m short of the radius from the wall.
+        let x = State::<6>::from_column_slice(&[0.715, 0.0, 1.5, 0.3, 0.0, 0.0]);
+        assert!((problem.braking_spare(&x) - 0.01).abs() < 1e-12);
+        let brake = Control::<3>::new(-0.2, 0.0, 0.0);
+        let end = problem.propagate_valid(&x, &brake).expect("full braking leads out");
+        assert!(!problem.can_stop(&end, 0.02), "the end is still inside the margin");
+        for ax in [-0.15, -0.1, 0.0, 0.2] {
+            for ay in [-0.2, 0.0, 0.2] {
+                let u = Control::<3>::new(ax, ay, 0.0);
+                assert!(problem.propagate_valid(&x, &u).is_none(), "{u}: less braking ends closer");
+            }
+        }
+        // Without a margin the collision check alone decides: easing off is valid for a second.
+        let free = Problem { stop_margin: None, ..problem.clone() };
+        assert!(free.propagate_valid(&x, &Control::<3>::new(-0.15, 0.0, 0.0)).is_some());
     }
 }

@@ -144,7 +144,8 @@ pub struct Replan {
     pub reserve_mib: u64,
     /// A braking margin, metres, for every plan the replanner makes (offline, per cycle,
     /// restart): each planned state must be able to brake to a stop at least this far
-    /// beyond the robot's radius from every obstacle. Plant noise then cannot carry the
+    /// beyond the robot's radius from every obstacle and inside the bounds (from a state
+    /// already inside the margin: no closer than it). Plant noise then cannot carry the
     /// robot from a planned state into one from which every control collides. A system
     /// that stops at once (the car, pushing) gets this much extra clearance at each
     /// state. Absent: no braking check.
