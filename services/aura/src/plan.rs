@@ -88,10 +88,7 @@ pub fn run(args: PlanArgs) -> Result<ExitCode> {
         args.batch
     );
     if let Some(m) = args.stop_margin {
-        anyhow::ensure!(
-            (0.0..=1e6).contains(&m),
-            "--stop-margin must be a number of metres in [0, 1e6], got {m}"
-        );
+        anyhow::ensure!((0.0..=1e6).contains(&m), "--stop-margin must be a number of metres in [0, 1e6], got {m}");
     }
     let scene = Scene::load(&args.scene)?;
     let per_edge = (scene.control_duration / scene.collision_step).ceil() * scene.world.obstacles.len().max(1) as f64;
@@ -121,7 +118,8 @@ impl SystemVisitor for PlanJob<'_> {
     fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) -> Result<bool> {
         let a = self.args;
         let settings = PlannerSettings { seed: a.seed, batch: a.batch, parallel: a.parallel, ..Default::default() };
-        let mut planner = build(a.planner, Problem::from_scene(system, scene).with_stop_margin(a.stop_margin), settings);
+        let mut planner =
+            build(a.planner, Problem::from_scene(system, scene).with_stop_margin(a.stop_margin), settings);
         let bar = progress_bar(a);
         let limit = Limit { seconds: a.time, iterations: a.iterations };
         let record = run_recorded_capped(planner.as_mut(), limit, MAX_TREE_NODES, |t, it, cost| {
