@@ -1343,7 +1343,7 @@ fn rows() -> Vec<Row> {
         flag_refused(&[PLAN_BAD_INPUT], "--iterations", "at most"),
     ));
     for (name, argv) in [
-        ("--stop-margin=-0.1", ["--iterations", "10", "--stop-margin=-0.1", "--quiet"]),
+        ("--stop-margin=-0.1", ["--iterations", "10", "--stop-margin=-0.1", "--batch=1"]),
         ("--stop-margin nan", ["--iterations", "10", "--stop-margin", "nan"]),
         ("--stop-margin inf", ["--iterations", "10", "--stop-margin", "inf"]),
     ] {
