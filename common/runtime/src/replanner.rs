@@ -500,18 +500,29 @@ mod tests {
         scene("car_two_routes.toml").visit(CapStopsTheTree);
     }
 
+    /// A restart target from the scene's start with a budget of `iterations`.
+    fn restart_from_start<const NX: usize>(scene: &Scene, iterations: u64) -> TargetHeader {
+        TargetHeader {
+            kind: TARGET_RESTART,
+            root: to_bus(&State::<NX>::from_column_slice(&scene.start)),
+            planner_iterations: iterations,
+            ..Default::default()
+        }
+    }
+
+    /// A test-sized scenario from tests/scenarios/.
+    fn test_scenario(name: &str) -> Scenario {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenarios").join(name);
+        Scenario::load(&path).expect("test scenario")
+    }
+
     /// A restart target that meets a full tree searches anew with a seed of its own: a
     /// continued search could not grow, and a plain restart would replay the same stream.
     struct FullTreeRestartsAnew(Scenario);
     impl SystemVisitor for FullTreeRestartsAnew {
         type Output = ();
         fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) {
-            let target = TargetHeader {
-                kind: TARGET_RESTART,
-                root: to_bus(&State::<NX>::from_column_slice(&scene.start)),
-                planner_iterations: 100_000,
-                ..Default::default()
-            };
+            let target = restart_from_start::<NX>(scene, 100_000);
             let states = |c: &ReplannerCore<NX, NU, S>| {
                 let tree = c.planner.tree();
                 tree.ids().map(|id| tree.state(id).as_slice().to_vec()).collect::<Vec<_>>()
@@ -532,8 +543,7 @@ mod tests {
 
     #[test]
     fn a_restart_that_meets_a_full_tree_searches_anew() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenarios/car_two_routes.toml");
-        let mut scenario = Scenario::load(&path).expect("test scenario");
+        let mut scenario = test_scenario("car_two_routes.toml");
         scenario.file.replan.max_nodes = 500;
         let scene = scenario.scene.clone();
         scene.visit(FullTreeRestartsAnew(scenario));
@@ -545,12 +555,7 @@ mod tests {
     impl SystemVisitor for MarginReachesThePlanner {
         type Output = ();
         fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) {
-            let target = TargetHeader {
-                kind: TARGET_RESTART,
-                root: to_bus(&State::<NX>::from_column_slice(&scene.start)),
-                planner_iterations: 20_000,
-                ..Default::default()
-            };
+            let target = restart_from_start::<NX>(scene, 20_000);
             let mut core = ReplannerCore::new(system, &self.0);
             assert_eq!(core.planner.problem().stop_margin, Some(0.03));
             core.answer(&target).unwrap();
@@ -564,8 +569,7 @@ mod tests {
 
     #[test]
     fn the_stop_margin_reaches_the_planner() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/scenarios/di_boxes.toml");
-        let mut scenario = Scenario::load(&path).expect("test scenario");
+        let mut scenario = test_scenario("di_boxes.toml");
         scenario.file.replan.stop_margin = Some(0.03);
         let scene = scenario.scene.clone();
         scene.visit(MarginReachesThePlanner(scenario));

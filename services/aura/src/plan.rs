@@ -1,6 +1,6 @@
 //! `aura plan`: plan on a scene and write plan.json and plan.svg.
 use anyhow::{Context, Result};
-use aura_model::scene::{BYTES_PER_TREE_NODE, INDEX_GRID_BYTES, MEMORY_BUDGET};
+use aura_model::scene::{BYTES_PER_TREE_NODE, INDEX_GRID_BYTES, MAGNITUDE, MEMORY_BUDGET};
 use aura_model::{Scene, System, SystemVisitor};
 use aura_planning::planner::build;
 use aura_planning::record::{run_recorded_capped, Limit, RunRecord};
@@ -88,7 +88,10 @@ pub fn run(args: PlanArgs) -> Result<ExitCode> {
         args.batch
     );
     if let Some(m) = args.stop_margin {
-        anyhow::ensure!((0.0..=1e6).contains(&m), "--stop-margin must be a number of metres in [0, 1e6], got {m}");
+        anyhow::ensure!(
+            (0.0..=MAGNITUDE).contains(&m),
+            "--stop-margin must be a number of metres in [0, {MAGNITUDE:e}], got {m}"
+        );
     }
     let scene = Scene::load(&args.scene)?;
     let per_edge = (scene.control_duration / scene.collision_step).ceil() * scene.world.obstacles.len().max(1) as f64;
