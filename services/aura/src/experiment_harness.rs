@@ -3,6 +3,7 @@ use anyhow::{Context, Result};
 use aura_experiments::harness::{self, Check, Experiment, HarnessConfig, Progress, SummaryRow};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -88,15 +89,24 @@ pub fn run(experiment: Experiment, a: HarnessArgs) -> Result<ExitCode> {
             .progress_chars("=> "),
     );
     bar.set_prefix(experiment.name());
+    // indicatif draws nothing when stderr is not a terminal (nohup, CI, a log file): there
+    // each finished trial is a plain line on stdout, with its count.
+    let plain = !std::io::stderr().is_terminal();
     let progress = |p: Progress| {
         bar.set_length(p.total as u64);
         bar.set_position(p.done as u64);
-        match p.last {
-            None => bar.set_message(format!("running {}", p.cell)),
-            Some(r) => bar.println(format!(
-                "{} trial {}: {} in {} cycles, cost {:.2}, task time {:.1} s",
-                r.cell, r.trial, r.outcome, r.cycles, r.cost, r.task_time_s
-            )),
+        let Some(r) = p.last else {
+            bar.set_message(format!("running {}", p.cell));
+            return;
+        };
+        let line = format!(
+            "{} trial {}: {} in {} cycles, cost {:.2}, task time {:.1} s",
+            r.cell, r.trial, r.outcome, r.cycles, r.cost, r.task_time_s
+        );
+        if plain {
+            println!("[{}/{}] {line}", p.done, p.total);
+        } else {
+            bar.println(line);
         }
     };
     let s = harness::run(&config, &progress);
