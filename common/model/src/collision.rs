@@ -65,6 +65,25 @@ impl CollisionWorld {
         self.obstacles.iter().all(|o| o.distance(p, self.dims) > self.robot_radius)
     }
 
+    /// Whether the robot may pass through `p` on an edge that starts at `from`: `p` is valid,
+    /// or `from` is not (noise carried the observed robot within its radius of an obstacle,
+    /// or out of the bounds) and `p` is no deeper than `from` with its centre outside every
+    /// obstacle. Without this, no edge from such a state is valid: a restart plan from it
+    /// finds nothing and the robot holds there for good. An edge from a valid state is
+    /// checked exactly as [`CollisionWorld::position_valid`] checks it.
+    #[inline]
+    pub fn position_valid_from(&self, from: &[f64; 3], p: &[f64; 3]) -> bool {
+        self.position_valid(p) || self.leads_out(from, p)
+    }
+
+    #[cold]
+    fn leads_out(&self, from: &[f64; 3], p: &[f64; 3]) -> bool {
+        let depth = self.box_spare(from, from);
+        // A spare of −radius or below: the centre itself is inside an obstacle (or far out
+        // of the bounds), a collision no edge is allowed to continue.
+        depth < 0.0 && depth > -self.robot_radius && self.box_spare(p, p) >= depth
+    }
+
     /// How far the robot's centre may be from the box [`lo`, `hi`] before it leaves the
     /// bounds or comes within its radius of an obstacle: the least of the box's distances
     /// to each bound (negative outside) and to each obstacle less the radius (at most −radius
@@ -160,5 +179,50 @@ mod tests {
         assert!(!w.position_valid(&[0.25, 0.0, 0.0]));
         assert!(!w.position_valid(&[1.5, 0.0, 0.0]));
         assert!(w.explain(&[0.25, 0.0, 0.0]).unwrap().contains("obstacle 0"));
+    }
+
+    #[test]
+    fn from_within_the_radius_an_edge_may_lead_out_but_never_deeper() {
+        let w = CollisionWorld {
+            dims: 2,
+            min: [-1.0, -1.0, 0.0],
+            max: [1.0, 1.0, 0.0],
+            robot_radius: 0.1,
+            obstacles: vec![Obstacle::Box { min: [0.5, -0.2, 0.0], max: [0.7, 0.2, 0.0] }],
+        };
+        // 2 mm inside the radius, left of the box.
+        let from = [0.402, 0.0, 0.0];
+        assert!(!w.position_valid(&from));
+        assert!(w.position_valid_from(&from, &[0.401, 0.05, 0.0]), "farther from the box");
+        assert!(w.position_valid_from(&from, &[0.402, 0.1, 0.0]), "as deep, along the box");
+        assert!(!w.position_valid_from(&from, &[0.41, 0.0, 0.0]), "deeper");
+        assert!(!w.position_valid_from(&from, &[0.6, 0.0, 0.0]), "through the box");
+        // Out of the bounds by 1 cm: back towards them, not farther out.
+        let out = [1.01, 0.8, 0.0];
+        assert!(w.position_valid_from(&out, &[1.005, 0.8, 0.0]));
+        assert!(!w.position_valid_from(&out, &[1.02, 0.8, 0.0]));
+        // A centre inside the box: no edge continues that collision.
+        assert!(!w.position_valid_from(&[0.55, 0.0, 0.0], &[0.55, 0.0, 0.0]));
+    }
+
+    #[test]
+    fn from_a_valid_position_the_check_is_the_plain_one() {
+        let w = CollisionWorld {
+            dims: 2,
+            min: [-1.0, -1.0, 0.0],
+            max: [1.0, 1.0, 0.0],
+            robot_radius: 0.1,
+            obstacles: vec![
+                Obstacle::Box { min: [0.5, -0.2, 0.0], max: [0.7, 0.2, 0.0] },
+                Obstacle::Ball { center: [-0.5, 0.5, 0.0], radius: 0.2 },
+            ],
+        };
+        let grid = |k: usize| -1.1 + 2.2 * k as f64 / 60.0;
+        let points: Vec<[f64; 3]> = (0..=60).flat_map(|i| (0..=60).map(move |j| [grid(i), grid(j), 0.0])).collect();
+        let from = [0.0, 0.0, 0.0];
+        assert!(w.position_valid(&from));
+        for p in &points {
+            assert_eq!(w.position_valid_from(&from, p), w.position_valid(p), "{p:?}");
+        }
     }
 }

@@ -83,7 +83,9 @@ where
 
 /// Whether holding `u` from `x` for `duration` stays valid (system-intrinsic validity and
 /// a clear workspace), checked every `collision_step` seconds along the edge and at its
-/// end. The start is not checked: the plant is already there.
+/// end. The start is not checked: the plant is already there, and from a start that noise
+/// carried within the robot's radius of an obstacle an edge that leads out is valid
+/// ([`CollisionWorld::position_valid_from`]).
 pub fn edge_valid<const NX: usize, const NU: usize, S: System<NX, NU>>(
     system: &S,
     world: &CollisionWorld,
@@ -93,8 +95,9 @@ pub fn edge_valid<const NX: usize, const NU: usize, S: System<NX, NU>>(
     collision_step: f64,
 ) -> bool {
     let steps = (duration / collision_step - 1e-9).ceil().max(1.0) as usize;
+    let from = system.position(x);
     system.walk_edge(x, u, duration, steps, |p| {
-        system.intrinsically_valid(p) && world.position_valid(&system.position(p))
+        system.intrinsically_valid(p) && world.position_valid_from(&from, &system.position(p))
     })
 }
 
@@ -175,5 +178,11 @@ mod tests {
         assert!(edge_valid(&c, &world, &x, &Control::<2>::new(-0.2, 0.0), 1.0, 0.05));
         let far = State::<3>::new(4.9, 0.0, 0.0);
         assert!(!edge_valid(&c, &world, &far, &Control::<2>::new(0.5, 0.0), 1.0, 0.05));
+        // Observed 2 mm inside the radius, facing the obstacle: backing away leads out and is
+        // valid, driving on goes deeper and is not.
+        let close = State::<3>::new(0.302, 0.0, 0.0);
+        assert!(!world.position_valid(&[0.302, 0.0, 0.0]));
+        assert!(edge_valid(&c, &world, &close, &Control::<2>::new(-0.2, 0.0), 1.0, 0.05));
+        assert!(!edge_valid(&c, &world, &close, &Control::<2>::new(0.3, 0.0), 1.0, 0.05));
     }
 }

@@ -308,3 +308,52 @@ fn a_stop_margin_keeps_every_planned_state_able_to_stop() {
     scene("car_two_routes").visit(Check);
     scene("di_boxes").visit(Check);
 }
+
+/// Noise can carry the observed robot within its radius of an obstacle: the car of a
+/// hyperparameter trial (seed 6, T_init 2.5 s, Δt 1.5 s) stopped at this state, 2.3 mm
+/// inside its radius of the left wall's end, in the gap. Every edge from it was invalid, so
+/// every restart plan found nothing and it held there for 180 cycles. Every planner must now
+/// plan from it, on a path whose first edge leads out and never goes deeper than the start.
+#[test]
+fn every_planner_plans_out_of_a_state_within_the_radius_of_a_wall() {
+    struct Check;
+    impl SystemVisitor for Check {
+        type Output = ();
+        fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, sys: &S, scene: &Scene) {
+            let stuck = aura_model::State::<NX>::from_column_slice(&[
+                2.697702149472068,
+                0.03732345457875382,
+                1.6865489619622138,
+            ]);
+            let problem = Problem::from_scene(sys, scene).with_start(stuck);
+            let world = &problem.world;
+            let at = |x: &aura_model::State<NX>| {
+                let p = sys.position(x);
+                world.box_spare(&p, &p)
+            };
+            let depth = at(&stuck);
+            assert!(!problem.state_valid(&stuck) && depth > -0.003 && depth < 0.0, "spare {depth}");
+            // Built from that start, and restarted there as the replanner's restart plan does.
+            let planners = PlannerKind::ALL.into_iter().flat_map(|kind| {
+                let settings = PlannerSettings { seed: 2, ..Default::default() };
+                let mut restarted = build(kind, Problem::from_scene(sys, scene), settings);
+                restarted.run(Budget::iterations(2_000));
+                restarted.restart(stuck);
+                [build(kind, problem.clone(), settings), restarted]
+            });
+            for mut p in planners {
+                let kind = p.kind();
+                assert!(solve(p.as_mut(), SOLVE_BUDGET), "{kind}: no plan out of the radius band");
+                let best = p.best().unwrap();
+                let steps = 40;
+                let edge = |t: f64| sys.propagate(&best.states[0], &best.controls[0], t);
+                let spares: Vec<f64> =
+                    (1..=steps).map(|k| at(&edge(problem.control_duration * k as f64 / steps as f64))).collect();
+                assert!(spares.iter().all(|s| *s >= depth), "{kind}: the first edge goes deeper: {spares:?}");
+                assert!(best.states[1..].iter().all(|x| at(x) >= depth), "{kind}: a node deeper than the start");
+                assert!(best.states.last().is_some_and(|x| problem.state_valid(x)), "{kind}: ends in collision");
+            }
+        }
+    }
+    scene("car_two_routes").visit(Check);
+}

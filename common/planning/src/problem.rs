@@ -65,11 +65,28 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Problem<NX, NU, S> {
 
     /// As [`Problem::propagate_valid`] for an edge of `duration` seconds.
     pub fn propagate_valid_for(&self, x: &State<NX>, u: &Control<NU>, duration: f64) -> Option<State<NX>> {
+        self.walk_valid(x, u, duration, false)
+    }
+
+    /// As [`Problem::propagate_valid`], except that from a state within the robot's radius
+    /// of an obstacle (or out of the bounds) an edge that leads out, never deeper, is valid
+    /// ([`CollisionWorld::position_valid_from`]): the search from a start that noise carried
+    /// there. Kept apart from `propagate_valid` so that a search from a valid start pays
+    /// nothing for it (the extra check costs about 4% of the double integrator's rate).
+    pub fn propagate_valid_out(&self, x: &State<NX>, u: &Control<NU>) -> Option<State<NX>> {
+        self.walk_valid(x, u, self.control_duration, true)
+    }
+
+    #[inline]
+    fn walk_valid(&self, x: &State<NX>, u: &Control<NU>, duration: f64, out: bool) -> Option<State<NX>> {
         let steps = (duration / self.collision_step - 1e-9).ceil().max(1.0) as usize;
         let mut end = None;
+        let from = self.system.position(x);
         let valid = self.system.walk_edge(x, u, duration, steps, |p| {
             end = Some(*p);
-            self.state_valid(p)
+            let at = self.system.position(p);
+            self.system.intrinsically_valid(p)
+                && if out { self.world.position_valid_from(&from, &at) } else { self.world.position_valid(&at) }
         });
         match (valid, end, self.stop_margin) {
             (true, Some(end), Some(margin)) => self.keeps_braking_margin(x, &end, margin).then_some(end),

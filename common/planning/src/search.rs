@@ -22,6 +22,9 @@ pub struct Search<const NX: usize, const NU: usize, S: System<NX, NU>> {
     pub best: Option<NodeId>,
     /// The start state of the original problem (what `clear` returns to).
     original_start: State<NX>,
+    /// The root is within the robot's radius of an obstacle (a restart from an observed
+    /// state): edges are checked with [`Problem::propagate_valid_out`] until the next root.
+    start_in_collision: bool,
 }
 
 impl<const NX: usize, const NU: usize, S: System<NX, NU>> Search<NX, NU, S> {
@@ -37,7 +40,9 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Search<NX, NU, S> {
             goal_nodes: Vec::new(),
             best: None,
             original_start,
+            start_in_collision: false,
         };
+        s.start_in_collision = !s.problem.state_valid(&s.problem.start);
         s.note_new_node(0);
         s
     }
@@ -45,6 +50,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Search<NX, NU, S> {
     /// Back to a single root at `start`, no solutions, iteration count zero.
     pub fn restart(&mut self, start: State<NX>) {
         self.problem.start = start;
+        self.start_in_collision = !self.problem.state_valid(&start);
         self.tree.reset(start);
         self.iterations = 0;
         self.improvements.clear();
@@ -85,7 +91,12 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Search<NX, NU, S> {
     /// `None` if the edge is invalid.
     pub fn extend(&self, parent: NodeId, rng: &mut Rng) -> Option<Proposal<NX, NU>> {
         let control = self.problem.system.sample_control(rng);
-        let state = self.problem.propagate_valid(self.tree.state(parent), &control)?;
+        let from = self.tree.state(parent);
+        let state = if self.start_in_collision {
+            self.problem.propagate_valid_out(from, &control)?
+        } else {
+            self.problem.propagate_valid(from, &control)?
+        };
         let parent_generation = self.tree.node(parent).generation;
         Some(Proposal { parent, parent_generation, state, control, hint: Hint::default() })
     }
@@ -134,6 +145,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Search<NX, NU, S> {
         self.goal_nodes = self.goal_nodes.iter().filter_map(|&g| map[g as usize]).collect();
         self.best = self.cheapest_goal();
         self.problem.start = *self.tree.state(self.tree.root());
+        self.start_in_collision = !self.problem.state_valid(&self.problem.start);
     }
 
     /// The path from the root to `goal`.
