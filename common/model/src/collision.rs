@@ -117,6 +117,11 @@ impl CollisionWorld {
 mod tests {
     use super::*;
 
+    /// A 2-D world over [−1, 1]², robot radius 0.1.
+    fn square(obstacles: Vec<Obstacle>) -> CollisionWorld {
+        CollisionWorld { dims: 2, min: [-1.0, -1.0, 0.0], max: [1.0, 1.0, 0.0], robot_radius: 0.1, obstacles }
+    }
+
     #[test]
     fn box_and_ball_distances() {
         let b = Obstacle::Box { min: [0.0, 0.0, 0.0], max: [1.0, 1.0, 0.0] };
@@ -151,13 +156,7 @@ mod tests {
 
     #[test]
     fn box_spare_is_the_nearest_bound_or_obstacle_less_the_radius() {
-        let w = CollisionWorld {
-            dims: 2,
-            min: [-1.0, -1.0, 0.0],
-            max: [1.0, 1.0, 0.0],
-            robot_radius: 0.1,
-            obstacles: vec![Obstacle::Box { min: [0.5, -0.2, 0.0], max: [0.7, 0.2, 0.0] }],
-        };
+        let w = square(vec![Obstacle::Box { min: [0.5, -0.2, 0.0], max: [0.7, 0.2, 0.0] }]);
         let spare = |lo: [f64; 3], hi: [f64; 3]| w.box_spare(&lo, &hi);
         assert!((spare([0.0, 0.0, 0.0], [0.35, 0.0, 0.0]) - 0.05).abs() < 1e-12, "the obstacle, 0.15 away");
         assert!((spare([0.0, 0.0, 0.0], [0.42, 0.0, 0.0]) + 0.02).abs() < 1e-12, "within the radius");
@@ -168,13 +167,7 @@ mod tests {
 
     #[test]
     fn radius_and_bounds_make_positions_invalid() {
-        let w = CollisionWorld {
-            dims: 2,
-            min: [-1.0, -1.0, 0.0],
-            max: [1.0, 1.0, 0.0],
-            robot_radius: 0.1,
-            obstacles: vec![Obstacle::Ball { center: [0.5, 0.0, 0.0], radius: 0.2 }],
-        };
+        let w = square(vec![Obstacle::Ball { center: [0.5, 0.0, 0.0], radius: 0.2 }]);
         assert!(w.position_valid(&[0.0, 0.0, 0.0]));
         assert!(!w.position_valid(&[0.25, 0.0, 0.0]));
         assert!(!w.position_valid(&[1.5, 0.0, 0.0]));
@@ -183,13 +176,7 @@ mod tests {
 
     #[test]
     fn from_within_the_radius_an_edge_may_lead_out_but_never_deeper() {
-        let w = CollisionWorld {
-            dims: 2,
-            min: [-1.0, -1.0, 0.0],
-            max: [1.0, 1.0, 0.0],
-            robot_radius: 0.1,
-            obstacles: vec![Obstacle::Box { min: [0.5, -0.2, 0.0], max: [0.7, 0.2, 0.0] }],
-        };
+        let w = square(vec![Obstacle::Box { min: [0.5, -0.2, 0.0], max: [0.7, 0.2, 0.0] }]);
         // 2 mm inside the radius, left of the box.
         let from = [0.402, 0.0, 0.0];
         assert!(!w.position_valid(&from));
@@ -207,16 +194,10 @@ mod tests {
 
     #[test]
     fn from_a_valid_position_the_check_is_the_plain_one() {
-        let w = CollisionWorld {
-            dims: 2,
-            min: [-1.0, -1.0, 0.0],
-            max: [1.0, 1.0, 0.0],
-            robot_radius: 0.1,
-            obstacles: vec![
-                Obstacle::Box { min: [0.5, -0.2, 0.0], max: [0.7, 0.2, 0.0] },
-                Obstacle::Ball { center: [-0.5, 0.5, 0.0], radius: 0.2 },
-            ],
-        };
+        let w = square(vec![
+            Obstacle::Box { min: [0.5, -0.2, 0.0], max: [0.7, 0.2, 0.0] },
+            Obstacle::Ball { center: [-0.5, 0.5, 0.0], radius: 0.2 },
+        ]);
         let grid = |k: usize| -1.1 + 2.2 * k as f64 / 60.0;
         let points: Vec<[f64; 3]> = (0..=60).flat_map(|i| (0..=60).map(move |j| [grid(i), grid(j), 0.0])).collect();
         let from = [0.0, 0.0, 0.0];

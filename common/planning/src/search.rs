@@ -31,6 +31,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Search<NX, NU, S> {
     pub fn new(problem: Problem<NX, NU, S>, settings: PlannerSettings) -> Self {
         let tree = Tree::new(problem.start);
         let original_start = problem.start;
+        let start_in_collision = !problem.state_valid(&problem.start);
         let mut s = Search {
             problem,
             settings,
@@ -40,17 +41,15 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Search<NX, NU, S> {
             goal_nodes: Vec::new(),
             best: None,
             original_start,
-            start_in_collision: false,
+            start_in_collision,
         };
-        s.start_in_collision = !s.problem.state_valid(&s.problem.start);
         s.note_new_node(0);
         s
     }
 
     /// Back to a single root at `start`, no solutions, iteration count zero.
     pub fn restart(&mut self, start: State<NX>) {
-        self.problem.start = start;
-        self.start_in_collision = !self.problem.state_valid(&start);
+        self.set_start(start);
         self.tree.reset(start);
         self.iterations = 0;
         self.improvements.clear();
@@ -144,8 +143,13 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Search<NX, NU, S> {
     pub fn remap(&mut self, map: &[Option<NodeId>]) {
         self.goal_nodes = self.goal_nodes.iter().filter_map(|&g| map[g as usize]).collect();
         self.best = self.cheapest_goal();
-        self.problem.start = *self.tree.state(self.tree.root());
-        self.start_in_collision = !self.problem.state_valid(&self.problem.start);
+        self.set_start(*self.tree.state(self.tree.root()));
+    }
+
+    /// The problem's start, and with it whether the search checks edges out of collision.
+    fn set_start(&mut self, start: State<NX>) {
+        self.problem.start = start;
+        self.start_in_collision = !self.problem.state_valid(&start);
     }
 
     /// The path from the root to `goal`.
