@@ -75,7 +75,8 @@ fn replan_only_replans_every_cycle_without_recovery_controls() {
     let run = launch("replan-only", &[NOISE_FREE, ("planner =", "planner = \"sst\"\nstrategy = \"replan-only\"")]);
     let t = run.file("trajectory.csv");
     let n = rows(&t).len() as u64;
-    assert!(rows(&t).iter().all(|r| r.0 != aura_bus::SOURCE_OPTIMISED), "no recovery control");
+    let recovery = [aura_bus::SOURCE_OPTIMISED, aura_bus::SOURCE_REPAIR];
+    assert!(rows(&t).iter().all(|r| !recovery.contains(&r.0)), "no recovery control");
     let c = run.file("cycles.csv");
     assert_eq!(work_cycles(&c, "replanner"), (0..=n).collect::<Vec<_>>(), "a plan set every cycle");
     assert!(optimiser_idle(&c));

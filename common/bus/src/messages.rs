@@ -320,6 +320,9 @@ pub struct Report {
 pub const SOURCE_OPTIMISED: u32 = 0;
 pub const SOURCE_PLANNER: u32 = 1;
 pub const SOURCE_HOLD: u32 = 2;
+/// A recovery control computed from the observed state itself after the plan's control and
+/// every candidate collided from there (the synchroniser's repair).
+pub const SOURCE_REPAIR: u32 = 3;
 
 /// Bits of [`CycleRecord::fallbacks`].
 pub const FALLBACK_LATE_OPTIMISER: u32 = 1;

@@ -397,7 +397,12 @@ impl Validate for CycleRecord {
         one_of(
             "source",
             self.source,
-            &[(SOURCE_OPTIMISED, "SOURCE_OPTIMISED"), (SOURCE_PLANNER, "SOURCE_PLANNER"), (SOURCE_HOLD, "SOURCE_HOLD")],
+            &[
+                (SOURCE_OPTIMISED, "SOURCE_OPTIMISED"),
+                (SOURCE_PLANNER, "SOURCE_PLANNER"),
+                (SOURCE_HOLD, "SOURCE_HOLD"),
+                (SOURCE_REPAIR, "SOURCE_REPAIR"),
+            ],
         )?;
         bits(
             "fallbacks",
@@ -877,7 +882,7 @@ mod tests {
                 ("nominal: expected 3 numbers, got dimension 2", |r| r.nominal.dim = 2),
                 ("control: component 1 is NaN", |r| r.control = nan_at(u(), 1)),
                 ("plan = 2", |r| r.plan = 2),
-                ("source = 3", |r| r.source = 3),
+                ("source = 4", |r| r.source = 4),
                 ("fallbacks = 0x10", |r| r.fallbacks = 16),
             ],
         );

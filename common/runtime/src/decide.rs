@@ -1,7 +1,7 @@
 //! The synchroniser's decision, free of any bus: re-cost the stored solutions from the
 //! observed state, pick π* and its next state, choose the recovery control, or ask for a
 //! restart plan when the observed state has left every plan.
-use crate::approach::approach_goal;
+use crate::approach::{approach_goal, repair_towards};
 use crate::plans::Plan;
 use aura_model::{Control, State, System};
 use aura_optimise::{choose_control, edge_valid, Candidates, Child, ChoiceSource, TerminalLoss};
@@ -14,6 +14,9 @@ pub enum Source {
     Optimised,
     /// The planner's own edge control.
     Planner,
+    /// A recovery control computed from the observed state itself, because the plan's
+    /// control and every candidate collided from there (see [`repair_towards`]).
+    Repair,
 }
 
 /// What to do next.
@@ -51,6 +54,49 @@ pub fn distance_to_plans<const NX: usize, const NU: usize, S: System<NX, NU>>(
     plans.iter().flat_map(|p| p.states.iter()).map(|s| system.distance(observed, s)).fold(f64::INFINITY, f64::min)
 }
 
+/// A repair from `observed`: π* (`best`) first, then the other usable plans in recost
+/// order, each distinct next state once; the plan and the control.
+fn repair<const NX: usize, const NU: usize, S, L>(
+    problem: &Problem<NX, NU, S>,
+    loss: &L,
+    plans: &[Plan<NX, NU>],
+    usable: &[usize],
+    best: usize,
+    observed: &State<NX>,
+    reach: f64,
+) -> Option<(usize, Control<NU>)>
+where
+    S: System<NX, NU>,
+    L: TerminalLoss<NX> + Clone,
+{
+    let recost = |i: usize| recost(&problem.system, &plans[i], observed);
+    let mut others: Vec<usize> = usable.iter().copied().filter(|&i| i != best).collect();
+    others.sort_by(|&a, &b| recost(a).total_cmp(&recost(b)));
+    let mut tried: Vec<State<NX>> = Vec::new();
+    for i in std::iter::once(best).chain(others) {
+        let (next, planned) = (plans[i].states[1], plans[i].controls[0]);
+        if tried.contains(&next) {
+            continue;
+        }
+        tried.push(next);
+        if let Some((control, _)) = repair_towards(problem, loss, &planned, observed, &next, reach) {
+            return Some((i, control));
+        }
+    }
+    None
+}
+
+/// The synchroniser's rules beyond the plans and candidates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rules {
+    /// The observed state this far (scene metric) from every plan state → a restart plan.
+    pub restart_threshold: f64,
+    /// Whether a cycle whose controls all collide may repair from the observed state
+    /// ([`repair_towards`]) before it asks for a restart plan: with the optimiser on only,
+    /// so that the replan-only ablation executes no recovery control.
+    pub repair: bool,
+}
+
 /// Paper Alg. 1, synchronisation: decides from the observed state.
 ///
 /// `children` are the children the optimiser was given this cycle (the order of its
@@ -62,13 +108,14 @@ pub fn decide<const NX: usize, const NU: usize, S, L>(
     children: &[Child<NX, NU>],
     candidates: Option<&Candidates<NX, NU>>,
     observed: &State<NX>,
-    restart_threshold: f64,
+    rules: Rules,
 ) -> Decision<NX, NU>
 where
     S: System<NX, NU>,
     L: TerminalLoss<NX> + Clone,
 {
     let system = &problem.system;
+    let restart_threshold = rules.restart_threshold;
     // A plan rooted in the goal region is finished: its edges only wander inside the
     // region (near-zero controls on a path-length cost). When the robot has nevertheless
     // landed outside, following it would hold the robot just outside the boundary.
@@ -111,9 +158,22 @@ where
     let planner_choice = |reason: &str| {
         let control = plan.controls[0];
         if valid(observed, &control) {
-            Decision::Follow { plan: best, control, next, source: Source::Planner }
-        } else {
-            Decision::Restart { reason: format!("the planner's control collides from the observed state ({reason})") }
+            return Decision::Follow { plan: best, control, next, source: Source::Planner };
+        }
+        // Before giving up the tree: a control from the observed state itself towards a
+        // plan's next state. Its end must stay within the restart threshold, or the next
+        // cycle would be off every plan anyway.
+        if rules.repair {
+            if let Some((i, control)) = repair(problem, loss, plans, &usable, best, observed, restart_threshold) {
+                return Decision::Follow { plan: i, control, next: plans[i].states[1], source: Source::Repair };
+            }
+        }
+        let unrepaired = match rules.repair {
+            true => format!(", and no control from there reaches within {restart_threshold} of a plan's next state"),
+            false => String::new(),
+        };
+        Decision::Restart {
+            reason: format!("the planner's control collides from the observed state ({reason}){unrepaired}"),
         }
     };
     let child = children.iter().position(|c| c.state == next);
@@ -140,6 +200,8 @@ mod tests {
     use super::*;
     use aura_model::{CollisionWorld, DoubleIntegrator, SstParams};
     use aura_optimise::SquaredEuclidean;
+
+    const RULES: Rules = Rules { restart_threshold: 0.5, repair: true };
 
     fn problem() -> Problem<6, 3, DoubleIntegrator> {
         let system = DoubleIntegrator {
@@ -182,7 +244,7 @@ mod tests {
     fn picks_the_cheapest_plan_from_the_observed_state_and_the_planner_control_without_candidates() {
         let p = problem();
         let plans = vec![straight(&p, 0.2, 3), straight(&p, 0.1, 2)];
-        let d = decide(&p, &SquaredEuclidean, &plans, &[], None, &p.start, 0.5);
+        let d = decide(&p, &SquaredEuclidean, &plans, &[], None, &p.start, RULES);
         let cheaper =
             if recost(&p.system, &plans[0], &p.start) <= recost(&p.system, &plans[1], &p.start) { 0 } else { 1 };
         match d {
@@ -201,7 +263,7 @@ mod tests {
         let plans = vec![straight(&p, 0.2, 3)];
         let mut far = p.start;
         far[1] += 1.0;
-        assert!(matches!(decide(&p, &SquaredEuclidean, &plans, &[], None, &far, 0.5), Decision::Restart { .. }));
+        assert!(matches!(decide(&p, &SquaredEuclidean, &plans, &[], None, &far, RULES), Decision::Restart { .. }));
     }
 
     #[test]
@@ -217,7 +279,7 @@ mod tests {
         let children = vec![Child { state: next, control: plans[0].controls[0] }];
         let cands =
             Candidates { children: 1, samples: vec![observed], controls: vec![u], errors: vec![0.0], iterations: 1 };
-        match decide(&p, &SquaredEuclidean, &plans, &children, Some(&cands), &observed, 0.5) {
+        match decide(&p, &SquaredEuclidean, &plans, &children, Some(&cands), &observed, RULES) {
             Decision::Follow { control, source, .. } => {
                 assert_eq!(source, Source::Optimised);
                 assert_eq!(control, u);
@@ -238,7 +300,7 @@ mod tests {
         let mut outside = plan.states[0];
         outside[0] = p.goal[0] - 0.2;
         outside[3] = 0.1;
-        match decide(&p, &SquaredEuclidean, std::slice::from_ref(&plan), &[], None, &outside, 0.5) {
+        match decide(&p, &SquaredEuclidean, std::slice::from_ref(&plan), &[], None, &outside, RULES) {
             Decision::Approach { control, landing } => {
                 assert!(p.in_goal(&landing), "{landing:?}");
                 assert_eq!(p.system.propagate(&outside, &control, 1.0), landing);
@@ -247,6 +309,46 @@ mod tests {
         }
         // From inside, or for a plan that still leads into the goal, it is followed.
         let lead_in = straight(&p, 0.2, 3);
-        assert!(matches!(decide(&p, &SquaredEuclidean, &[lead_in], &[], None, &p.start, 0.5), Decision::Follow { .. }));
+        assert!(matches!(
+            decide(&p, &SquaredEuclidean, &[lead_in], &[], None, &p.start, RULES),
+            Decision::Follow { .. }
+        ));
+    }
+
+    /// Drifting towards a wall at 0.1 m/s: the plan's control (no sideways push) would
+    /// touch the wall; braking sideways clears it and lands about 0.05 from the plan's next
+    /// state in the scene metric (a_y = −0.1: 5 cm aside, at rest sideways).
+    fn drifting_at_a_wall() -> (Problem<6, 3, DoubleIntegrator>, Plan<6, 3>, State<6>) {
+        let mut p = problem();
+        p.world.obstacles.push(aura_model::Obstacle::Box { min: [-1.0, 0.12, 0.0], max: [1.0, 1.0, 3.0] });
+        let plan = straight(&p, 0.2, 3);
+        let mut observed = p.start;
+        observed[4] = 0.1;
+        let valid = |u: &Control<3>| edge_valid(&p.system, &p.world, &observed, u, 1.0, p.collision_step);
+        assert!(!valid(&plan.controls[0]) && valid(&Control::<3>::new(0.2, -0.2, 0.0)));
+        (p, plan, observed)
+    }
+
+    #[test]
+    fn when_every_control_collides_a_repair_from_the_observed_state_reaches_the_next_state() {
+        let (p, plan, observed) = drifting_at_a_wall();
+        let next = plan.states[1];
+        match decide(&p, &SquaredEuclidean, std::slice::from_ref(&plan), &[], None, &observed, RULES) {
+            Decision::Follow { plan: 0, control, next: n, source: Source::Repair } => {
+                assert_eq!(n, next);
+                assert!(edge_valid(&p.system, &p.world, &observed, &control, 1.0, p.collision_step));
+                let end = p.system.propagate(&observed, &control, 1.0);
+                assert!(p.system.distance(&end, &next) <= RULES.restart_threshold, "{end:?}");
+            }
+            other => panic!("expected a repair, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn without_repair_a_colliding_cycle_asks_for_a_restart() {
+        let (p, plan, observed) = drifting_at_a_wall();
+        let off = Rules { repair: false, ..RULES };
+        let d = decide(&p, &SquaredEuclidean, std::slice::from_ref(&plan), &[], None, &observed, off);
+        assert!(matches!(d, Decision::Restart { .. }), "{d:?}");
     }
 }

@@ -226,6 +226,8 @@ pub struct Figures {
     pub late_optimiser: u64,
     pub late_replanner: u64,
     pub restart_plans: u64,
+    /// Cycles whose control was a repair from the observed state (source SOURCE_REPAIR).
+    pub repairs: u64,
     pub in_goal: bool,
 }
 
@@ -250,6 +252,7 @@ impl Figures {
             f.late_optimiser += bit(FALLBACK_LATE_OPTIMISER);
             f.late_replanner += bit(FALLBACK_LATE_REPLANNER);
             f.restart_plans += bit(FALLBACK_RESTART_PLAN);
+            f.repairs += u64::from(r.source == SOURCE_REPAIR);
         }
         f.mean_tracking_error = if n > 0 { tracking / n as f64 } else { 0.0 };
         f.in_goal = !disk.rows.is_empty() && distance(scene, prev, &scene.goal).is_some_and(|d| d <= scene.goal_radius);
@@ -296,6 +299,7 @@ pub fn summary_json(
             "safe_hold": safe_holds,
         },
         "restart_plans": rp,
+        "repairs": fig.repairs,
         "restarts": restarts.values().sum::<u32>(),
         "service_restarts": restarts,
     });

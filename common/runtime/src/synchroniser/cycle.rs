@@ -1,7 +1,7 @@
 //! One synchroniser cycle: what it waits for, how it begins (command + target), when it
 //! is ready, and how it ends (record, decision, next cycle or the run's end).
 use crate::convert::{from_bus, to_bus};
-use crate::decide::{decide, Decision, Source};
+use crate::decide::{decide, Decision, Rules, Source};
 use crate::error::Result;
 use crate::optimiser::scene_loss;
 use crate::plans::{self, Plan};
@@ -465,7 +465,9 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
         }
         let decision = match f.strategy {
             Strategy::Aura | Strategy::ReplanOnly | Strategy::OptimiseOnly => self.pool.install(|| {
-                decide(&self.problem, &loss, &plans, &c.children, candidates.as_ref(), &x, f.replan.restart_threshold)
+                let rules =
+                    Rules { restart_threshold: f.replan.restart_threshold, repair: f.strategy != Strategy::ReplanOnly };
+                decide(&self.problem, &loss, &plans, &c.children, candidates.as_ref(), &x, rules)
             }),
             // Mppi: never here (aura-mppi runs in the synchroniser's slot instead).
             Strategy::OpenLoop | Strategy::Restart | Strategy::Mppi => match plans.first() {
@@ -490,6 +492,9 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
         };
         let next = match decision {
             Decision::Follow { plan, control, source, .. } => {
+                if source == Source::Repair {
+                    tracing::info!(cycle = c.k, plan, "repair: the plan's control and every candidate collide from the observed state; a control from there towards the plan's next state");
+                }
                 let mut chosen = plans[plan].clone();
                 chosen.controls[0] = control;
                 self.follow(&c, chosen, plan as u32, source, 0)
@@ -575,6 +580,7 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
             plan: index,
             source: match source {
                 Source::Optimised => SOURCE_OPTIMISED,
+                Source::Repair => SOURCE_REPAIR,
                 Source::Planner => SOURCE_PLANNER,
             },
             fallbacks,
