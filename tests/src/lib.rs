@@ -304,6 +304,40 @@ pub fn cycles_of(trajectory: &str) -> Vec<u64> {
     trajectory.lines().skip(1).filter_map(|l| l.split(',').next()?.parse().ok()).collect()
 }
 
+/// One row of trajectory.csv: where cycle k's control came from, the fallback bits, the
+/// state observed at the end of the cycle, the nominal state it aimed at, and the control.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrajectoryRow {
+    pub source: u32,
+    pub fallbacks: u32,
+    pub observed: Vec<f64>,
+    pub nominal: Vec<f64>,
+    pub control: Vec<f64>,
+}
+
+/// trajectory.csv, row by row (the widths from its header: x0.., nominal0.., u0..).
+pub fn trajectory_rows(trajectory: &str) -> Vec<TrajectoryRow> {
+    let mut lines = trajectory.lines();
+    let header: Vec<&str> = lines.next().expect("a header").split(',').collect();
+    let width = |p: &str| header.iter().filter(|h| h.strip_prefix(p).is_some_and(|n| n.parse::<u32>().is_ok())).count();
+    let (nx, nu) = (width("x"), width("u"));
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap_or_else(|| panic!("no `{n}` column"));
+    let (source, fallbacks, x0, n0, u0) = (col("source"), col("fallbacks"), col("x0"), col("nominal0"), col("u0"));
+    lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let v = |from: usize, n: usize| f[from..from + n].iter().map(|v| v.parse().expect(l)).collect();
+            TrajectoryRow {
+                source: f[source].parse().expect(l),
+                fallbacks: f[fallbacks].parse().expect(l),
+                observed: v(x0, nx),
+                nominal: v(n0, nx),
+                control: v(u0, nu),
+            }
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

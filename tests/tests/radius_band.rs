@@ -27,20 +27,6 @@ impl SystemVisitor for Spare {
     }
 }
 
-/// trajectory.csv as (fallbacks, observed state) per cycle.
-fn rows(trajectory: &str) -> Vec<(u32, Vec<f64>)> {
-    let mut lines = trajectory.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
-    let (fallbacks, x0) = (col("fallbacks"), col("x0"));
-    lines
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            (f[fallbacks].parse().unwrap(), f[x0..x0 + 3].iter().map(|v| v.parse().unwrap()).collect())
-        })
-        .collect()
-}
-
 #[test]
 fn a_robot_pushed_within_its_radius_of_a_wall_plans_its_way_out_and_reaches_the_goal() {
     let tmp = Scratch::new("radius-band");
@@ -56,15 +42,18 @@ fn a_robot_pushed_within_its_radius_of_a_wall_plans_its_way_out_and_reaches_the_
     assert!(summary.contains("\"reached_goal\": true"), "{summary}");
 
     let scene = Scene::load(repo().join("config/scenes/car_two_routes.toml")).unwrap();
-    let r = rows(&run.file("trajectory.csv"));
+    let r = trajectory_rows(&run.file("trajectory.csv"));
     let at = r
         .iter()
-        .position(|(_, x)| x.iter().zip(STUCK).all(|(a, b)| (a - b).abs() < 1e-9))
+        .position(|row| row.observed.iter().zip(STUCK).all(|(a, b)| (a - b).abs() < 1e-9))
         .expect("the shoved state was observed");
-    let spares = scene.visit(Spare(r.iter().map(|row| row.1.clone()).collect()));
+    let spares = scene.visit(Spare(r.iter().map(|row| row.observed.clone()).collect()));
     let depth = spares[at];
     assert!(depth < 0.0 && depth > -0.003, "the shoved state is inside the radius band: {depth}");
-    assert!(r[at..].iter().any(|(f, _)| f & aura_bus::FALLBACK_RESTART_PLAN != 0), "a restart plan from the band");
+    assert!(
+        r[at..].iter().any(|row| row.fallbacks & aura_bus::FALLBACK_RESTART_PLAN != 0),
+        "a restart plan from the band"
+    );
     assert!(spares[at + 1..].iter().all(|s| *s >= depth), "never deeper than the shove: {:?}", &spares[at..]);
     assert!(spares[at + 1..].iter().any(|s| *s >= 0.0), "out of the band");
     assert!(spares.last().is_some_and(|s| *s >= 0.0), "ends clear of the wall");

@@ -7,25 +7,6 @@ use aura_model::{Scene, State, System, SystemVisitor};
 use aura_tests::*;
 use std::time::Duration;
 
-/// trajectory.csv as (source, observed, nominal, control) per cycle.
-type Row = (u32, Vec<f64>, Vec<f64>, Vec<f64>);
-
-fn rows(trajectory: &str) -> Vec<Row> {
-    let mut lines = trajectory.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let count = |p: &str| header.iter().filter(|h| h.strip_prefix(p).is_some_and(|n| n.parse::<u32>().is_ok())).count();
-    let (nx, nu) = (count("x"), count("u"));
-    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
-    let (source, x0, n0, u0) = (col("source"), col("x0"), col("nominal0"), col("u0"));
-    lines
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            let v = |from: usize, n: usize| f[from..from + n].iter().map(|v| v.parse().unwrap()).collect();
-            (f[source].parse().unwrap(), v(x0, nx), v(n0, nx), v(u0, nu))
-        })
-        .collect()
-}
-
 /// Whether the control `u` from `from` is collision-free for Δt (checked as the planner
 /// checks edges), and how far its nominal end lands from `nominal`.
 struct Edge(Vec<f64>, Vec<f64>, Vec<f64>);
@@ -49,15 +30,15 @@ fn a_cycle_whose_controls_all_collide_repairs_from_the_observed_state() {
     assert_eq!(run.wait(Duration::from_secs(180)).code(), Some(0), "{}", run.stderr());
     let summary = run.file("summary.json");
     assert!(summary.contains("\"reached_goal\": true"), "{summary}");
-    let r = rows(&run.file("trajectory.csv"));
-    let repaired: Vec<usize> = (1..r.len()).filter(|&k| r[k].0 == aura_bus::SOURCE_REPAIR).collect();
+    let r = trajectory_rows(&run.file("trajectory.csv"));
+    let repaired: Vec<usize> = (1..r.len()).filter(|&k| r[k].source == aura_bus::SOURCE_REPAIR).collect();
     assert!(!repaired.is_empty(), "seed 1 repairs at least once (see the file's comment)");
     assert!(summary.contains(&format!("\"repairs\": {}", repaired.len())), "{summary}");
     let scene = Scene::load(repo().join("config/scenes/car_two_routes.toml")).unwrap();
     let threshold = 0.3; // tests/scenarios/car_two_routes.toml, replan.restart_threshold
     for k in repaired {
         // Row k's control ran from the state observed at the end of cycle k − 1.
-        let (valid, miss) = scene.visit(Edge(r[k - 1].1.clone(), r[k].3.clone(), r[k].2.clone()));
+        let (valid, miss) = scene.visit(Edge(r[k - 1].observed.clone(), r[k].control.clone(), r[k].nominal.clone()));
         assert!(valid, "cycle {k}: the repair collides");
         assert!(miss <= threshold, "cycle {k}: the repair lands {miss} from the plan's next state");
     }

@@ -7,22 +7,6 @@ use aura_model::{Scene, State, System, SystemVisitor};
 use aura_tests::*;
 use std::time::Duration;
 
-/// trajectory.csv as (source, observed, nominal) per cycle.
-fn rows(trajectory: &str) -> Vec<(u32, Vec<f64>, Vec<f64>)> {
-    let mut lines = trajectory.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let nx = header.iter().filter(|h| h.starts_with('x') && h[1..].parse::<u32>().is_ok()).count();
-    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
-    let (source, x0, n0) = (col("source"), col("x0"), col("nominal0"));
-    lines
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            let v = |from: usize| f[from..from + nx].iter().map(|v| v.parse().unwrap()).collect();
-            (f[source].parse().unwrap(), v(x0), v(n0))
-        })
-        .collect()
-}
-
 /// The cycles in which `module` did work (cycles.csv), with the work done (iterations,
 /// steps: 0 for the optimiser's empty answer to a target that is not for it).
 fn work(cycles_csv: &str, module: &str) -> Vec<(u64, u64)> {
@@ -63,7 +47,7 @@ const NOISE_FREE: (&str, &str) = ("noise_scale =", "noise_scale = 0.0");
 fn open_loop_executes_the_first_plan_and_never_replans() {
     let run = launch("open-loop", &[NOISE_FREE, ("planner =", "planner = \"sst\"\nstrategy = \"open-loop\"")]);
     let t = run.file("trajectory.csv");
-    assert!(rows(&t).iter().all(|r| r.0 == aura_bus::SOURCE_PLANNER), "only the plan's controls");
+    assert!(trajectory_rows(&t).iter().all(|r| r.source == aura_bus::SOURCE_PLANNER), "only the plan's controls");
     assert!(run.file("summary.json").contains("\"strategy\": \"open-loop\""), "the summary names the strategy");
     let c = run.file("cycles.csv");
     assert_eq!(work_cycles(&c, "replanner"), vec![0], "the offline plan only");
@@ -74,9 +58,9 @@ fn open_loop_executes_the_first_plan_and_never_replans() {
 fn replan_only_replans_every_cycle_without_recovery_controls() {
     let run = launch("replan-only", &[NOISE_FREE, ("planner =", "planner = \"sst\"\nstrategy = \"replan-only\"")]);
     let t = run.file("trajectory.csv");
-    let n = rows(&t).len() as u64;
+    let n = trajectory_rows(&t).len() as u64;
     let recovery = [aura_bus::SOURCE_OPTIMISED, aura_bus::SOURCE_REPAIR];
-    assert!(rows(&t).iter().all(|r| !recovery.contains(&r.0)), "no recovery control");
+    assert!(trajectory_rows(&t).iter().all(|r| !recovery.contains(&r.source)), "no recovery control");
     let c = run.file("cycles.csv");
     assert_eq!(work_cycles(&c, "replanner"), (0..=n).collect::<Vec<_>>(), "a plan set every cycle");
     assert!(optimiser_idle(&c));
@@ -107,15 +91,14 @@ fn restart_plans_afresh_when_and_only_when_the_tracking_error_crosses_the_thresh
         &[("planner =", &format!("planner = \"sst\"\nstrategy = \"restart\"\ntracking_threshold = {threshold}"))],
     );
     let scene = Scene::load(repo().join("config/scenes/car_two_routes.toml")).unwrap();
-    let r = rows(&run.file("trajectory.csv"));
+    let r = trajectory_rows(&run.file("trajectory.csv"));
     let mut crossings = 0;
     for k in 0..r.len() - 1 {
-        let (source, observed, nominal) = &r[k];
-        if *source == aura_bus::SOURCE_HOLD {
+        if r[k].source == aura_bus::SOURCE_HOLD {
             continue; // a blocking plan's own cycle: its error is not a step's
         }
-        let error = scene.visit(Metric(observed.clone(), nominal.clone()));
-        let next_is_a_plan = r[k + 1].0 == aura_bus::SOURCE_HOLD;
+        let error = scene.visit(Metric(r[k].observed.clone(), r[k].nominal.clone()));
+        let next_is_a_plan = r[k + 1].source == aura_bus::SOURCE_HOLD;
         assert_eq!(next_is_a_plan, error > threshold, "cycle {}: tracking error {error}", k + 1);
         crossings += (error > threshold) as u32;
     }

@@ -69,9 +69,9 @@ where
     S: System<NX, NU>,
     L: TerminalLoss<NX> + Clone,
 {
-    let recost = |i: usize| recost(&problem.system, &plans[i], observed);
+    let from_here = |i: usize| recost(&problem.system, &plans[i], observed);
     let mut others: Vec<usize> = usable.iter().copied().filter(|&i| i != best).collect();
-    others.sort_by(|&a, &b| recost(a).total_cmp(&recost(b)));
+    others.sort_by(|&a, &b| from_here(a).total_cmp(&from_here(b)));
     let mut tried: Vec<State<NX>> = Vec::new();
     for i in std::iter::once(best).chain(others) {
         let (next, planned) = (plans[i].states[1], plans[i].controls[0]);
