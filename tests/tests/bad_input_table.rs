@@ -1062,6 +1062,22 @@ fn rows() -> Vec<Row> {
         "time_scale",
         "max_wall_s",
     ));
+    // now + offline.seconds × time_scale × 1e9 ns would wrap a u64 deadline.
+    for (field, section, key) in
+        [("offline.seconds", "offline", "seconds"), ("replan.restart_seconds", "replan", "restart_seconds")]
+    {
+        add(s(
+            &format!("realtime {field} = 1e6 at time_scale 1e5 (a deadline past u64 ns)"),
+            vec![
+                set("", "clock", "\"realtime\""),
+                set("", "time_scale", 1e5),
+                set("", "max_wall_s", 1e6),
+                set(section, key, 1e6),
+            ],
+            field,
+            "a deadline may lie at most",
+        ));
+    }
     for (v, why) in [("-1.0", ">= 0"), ("nan", ">= 0"), ("inf", ">= 0"), ("1e6", "workspace"), ("1e300", "workspace")] {
         add(s(&format!("noise_scale = {v}"), vec![set("", "noise_scale", v)], "noise_scale", why));
     }
@@ -2027,7 +2043,7 @@ fn every_bad_input_is_refused_or_handled_within_its_budget() {
     std::fs::set_permissions(&tmp.0, std::fs::Permissions::from_mode(0o755)).unwrap();
     let mut failures = Vec::new();
     let started = Instant::now();
-    let mut ran = 0;
+    let (mut ran, mut skipped) = (0, 0);
     for (i, row) in rows.iter().enumerate() {
         if filter.as_ref().is_some_and(|f| !row.name.contains(f.as_str())) {
             continue;
@@ -2037,6 +2053,10 @@ fn every_bad_input_is_refused_or_handled_within_its_budget() {
         std::fs::create_dir_all(&dir).unwrap();
         std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o755)).unwrap();
         match check_row(row, &dir) {
+            Ok(s) if s.starts_with("SKIPPED") => {
+                skipped += 1;
+                eprintln!("SKIP {i:3} {s}  {}", row.name);
+            }
             Ok(s) => eprintln!("ok   {i:3} {s}  {}", row.name),
             Err(e) => {
                 eprintln!("FAIL {i:3} {}: {e}", row.name);
@@ -2044,6 +2064,10 @@ fn every_bad_input_is_refused_or_handled_within_its_budget() {
             }
         }
     }
-    eprintln!("{ran} rows in {:.1} s", started.elapsed().as_secs_f64());
+    eprintln!("{ran} rows in {:.1} s, {skipped} of them skipped", started.elapsed().as_secs_f64());
     assert!(failures.is_empty(), "{} of {ran} rows failed:\n{}", failures.len(), failures.join("\n"));
+    assert!(ran > skipped, "no row ran (AURA_ROWS = {filter:?} selected {ran}, {skipped} skipped)");
+    if filter.is_none() {
+        assert_eq!(ran, rows.len(), "every row ran");
+    }
 }

@@ -40,7 +40,7 @@ fn mppi_reaches_the_goal_on_di_boxes_and_repeats_byte_for_byte() {
         let t = run.file("trajectory.csv");
         let cycles = cycles_of(&t);
         assert_eq!(cycles, (1..=cycles.len() as u64).collect::<Vec<_>>(), "every cycle on disk, in order");
-        assert!(t.lines().skip(1).all(|l| l.split(',').nth(2) == Some("1")), "source: the controller (planner)");
+        assert!(t.lines().skip(1).all(|l| l.split(',').nth(2) == Some("5")), "source: the controller (SOURCE_MPPI)");
         check_processes(&run);
         // One MPPI computation per cycle in cycles.csv, each of the settings' one iteration.
         let c = run.file("cycles.csv");

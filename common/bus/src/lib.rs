@@ -19,7 +19,7 @@ pub mod ports;
 pub mod validate;
 pub mod vector;
 
-pub use clock::monotonic_ns;
+pub use clock::{deadline_after, monotonic_ns, scaled_ns, seconds_between, MAX_SPAN_NS};
 pub use group::{Group, GroupError};
 pub use header::{Header, Module, BUS_VERSION};
 pub use messages::*;

@@ -316,13 +316,32 @@ pub struct Report {
     pub tree_nodes: u64,
 }
 
-/// [`CycleRecord::source`] and the fallbacks taken.
+/// [`CycleRecord::source`]: what produced the executed control. An optimised candidate of
+/// the local optimiser's batch (and nothing else).
 pub const SOURCE_OPTIMISED: u32 = 0;
+/// The planner's own edge control (of a plan set, a restart plan, or π* followed on).
 pub const SOURCE_PLANNER: u32 = 1;
+/// No control: the plant held while a blocking plan is made.
 pub const SOURCE_HOLD: u32 = 2;
 /// A recovery control computed from the observed state itself after the plan's control and
-/// every candidate collided from there (the synchroniser's repair).
+/// every candidate collided from there (the synchroniser's repair; strategies with the
+/// optimiser only).
 pub const SOURCE_REPAIR: u32 = 3;
+/// The final approach: every plan ends in the goal region and the robot is just outside;
+/// a descent from the observed state into the region (strategies with the optimiser only).
+pub const SOURCE_APPROACH: u32 = 4;
+/// The MPPI baseline's own control (`strategy = "mppi"`: no planner, no optimiser).
+pub const SOURCE_MPPI: u32 = 5;
+
+/// Every [`CycleRecord::source`] with its name (CSV readers, validation, docs).
+pub const SOURCES: [(u32, &str); 6] = [
+    (SOURCE_OPTIMISED, "optimised"),
+    (SOURCE_PLANNER, "planner"),
+    (SOURCE_HOLD, "hold"),
+    (SOURCE_REPAIR, "repair"),
+    (SOURCE_APPROACH, "approach"),
+    (SOURCE_MPPI, "mppi"),
+];
 
 /// Bits of [`CycleRecord::fallbacks`].
 pub const FALLBACK_LATE_OPTIMISER: u32 = 1;

@@ -394,16 +394,7 @@ impl Validate for CycleRecord {
         if self.plan as usize >= limits.plans.max(1) {
             return Err(format!("plan = {}: not an index into a plan set of at most {}", self.plan, limits.plans));
         }
-        one_of(
-            "source",
-            self.source,
-            &[
-                (SOURCE_OPTIMISED, "SOURCE_OPTIMISED"),
-                (SOURCE_PLANNER, "SOURCE_PLANNER"),
-                (SOURCE_HOLD, "SOURCE_HOLD"),
-                (SOURCE_REPAIR, "SOURCE_REPAIR"),
-            ],
-        )?;
+        one_of("source", self.source, &SOURCES)?;
         bits(
             "fallbacks",
             self.fallbacks,
@@ -882,7 +873,7 @@ mod tests {
                 ("nominal: expected 3 numbers, got dimension 2", |r| r.nominal.dim = 2),
                 ("control: component 1 is NaN", |r| r.control = nan_at(u(), 1)),
                 ("plan = 2", |r| r.plan = 2),
-                ("source = 4", |r| r.source = 4),
+                ("source = 6", |r| r.source = 6),
                 ("fallbacks = 0x10", |r| r.fallbacks = 16),
             ],
         );

@@ -23,24 +23,37 @@ fn planner<const NX: usize, const NU: usize, S: System<NX, NU>>(
     build(kind, Problem::from_scene(system, scene), settings)
 }
 
-/// Runs `budget` iterations in slices until solved, checking monotone costs on the way.
+/// Slices of search after the first solution over which the best cost must never rise.
+const SLICES_PAST_SOLUTION: usize = 15;
+
+/// Runs `budget` iterations in slices until solved, then [`SLICES_PAST_SOLUTION`] slices
+/// more: the best cost never rises from slice to slice, and the planner's improvements are
+/// strictly decreasing costs at increasing iterations, ending at the best cost.
 fn solve<const NX: usize, const NU: usize, S: System<NX, NU>>(
     p: &mut dyn AnytimePlanner<NX, NU, S>,
     budget: u64,
 ) -> bool {
     let mut last = f64::INFINITY;
-    let mut done = 0;
-    while done < budget {
+    let (mut done, mut past_solution) = (0, 0);
+    while done < budget && past_solution < SLICES_PAST_SOLUTION {
         p.run(Budget::iterations(2_000));
         done += 2_000;
         let c = p.best().map_or(f64::INFINITY, |b| b.cost);
         assert!(c <= last, "{}: best cost rose from {last} to {c}", p.kind());
         last = c;
-        if c.is_finite() {
-            return true;
-        }
+        past_solution += usize::from(c.is_finite());
     }
-    false
+    let imp = p.improvements();
+    assert!(
+        imp.windows(2).all(|w| w[1].cost < w[0].cost && w[1].iteration >= w[0].iteration),
+        "{}: improvements not strictly decreasing: {:?}",
+        p.kind(),
+        imp.iter().map(|i| (i.iteration, i.cost)).collect::<Vec<_>>()
+    );
+    if last.is_finite() {
+        assert_eq!(imp.last().map(|i| i.cost), Some(last), "{}: the last improvement is the best cost", p.kind());
+    }
+    last.is_finite()
 }
 
 /// Checks that every node descends from the root and that costs equal a recomputation.

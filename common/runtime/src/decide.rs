@@ -17,6 +17,8 @@ pub enum Source {
     /// A recovery control computed from the observed state itself, because the plan's
     /// control and every candidate collided from there (see [`repair_towards`]).
     Repair,
+    /// The final approach into the goal region (see [`Decision::Approach`]).
+    Approach,
 }
 
 /// What to do next.
@@ -91,10 +93,12 @@ where
 pub struct Rules {
     /// The observed state this far (scene metric) from every plan state → a restart plan.
     pub restart_threshold: f64,
-    /// Whether a cycle whose controls all collide may repair from the observed state
-    /// ([`repair_towards`]) before it asks for a restart plan: with the optimiser on only,
-    /// so that the replan-only ablation executes no recovery control.
-    pub repair: bool,
+    /// Whether controls found by descent through the dynamics may be executed: the
+    /// optimiser's candidates, the repair of a cycle whose controls all collide
+    /// ([`repair_towards`]) and the final approach ([`approach_goal`]). Off, only the
+    /// planner's controls are followed, and where they do not serve a restart plan is asked
+    /// for: the replan-only ablation executes nothing else.
+    pub optimiser: bool,
 }
 
 /// Paper Alg. 1, synchronisation: decides from the observed state.
@@ -124,6 +128,10 @@ where
     if usable.is_empty() {
         let last = plans.iter().find(|p| !p.states.is_empty() && finished(p));
         return match last {
+            Some(_) if !rules.optimiser => Decision::Restart {
+                reason: "every plan ends in the goal region and the robot is outside it (the final approach is the optimiser's)"
+                    .into(),
+            },
             Some(p) => {
                 let u = p.controls.first().copied().unwrap_or_else(Control::<NU>::zeros);
                 match approach_goal(problem, loss, &u, observed) {
@@ -163,12 +171,12 @@ where
         // Before giving up the tree: a control from the observed state itself towards a
         // plan's next state. Its end must stay within the restart threshold, or the next
         // cycle would be off every plan anyway.
-        if rules.repair {
+        if rules.optimiser {
             if let Some((i, control)) = repair(problem, loss, plans, &usable, best, observed, restart_threshold) {
                 return Decision::Follow { plan: i, control, next: plans[i].states[1], source: Source::Repair };
             }
         }
-        let unrepaired = match rules.repair {
+        let unrepaired = match rules.optimiser {
             true => format!(", and no control from there reaches within {restart_threshold} of a plan's next state"),
             false => String::new(),
         };
@@ -177,7 +185,7 @@ where
         }
     };
     let child = children.iter().position(|c| c.state == next);
-    match (candidates, child) {
+    match (candidates.filter(|_| rules.optimiser), child) {
         (Some(c), Some(j)) if j < c.children => {
             // The child's own edge control is the nominal choice inside choose_control.
             let edge = Child { state: next, control: plan.controls[0] };
@@ -201,7 +209,7 @@ mod tests {
     use aura_model::{CollisionWorld, DoubleIntegrator, SstParams};
     use aura_optimise::SquaredEuclidean;
 
-    const RULES: Rules = Rules { restart_threshold: 0.5, repair: true };
+    const RULES: Rules = Rules { restart_threshold: 0.5, optimiser: true };
 
     fn problem() -> Problem<6, 3, DoubleIntegrator> {
         let system = DoubleIntegrator {
@@ -240,20 +248,43 @@ mod tests {
         Plan { states, controls: vec![u; n], cost, next_children: vec![] }
     }
 
+    /// A plan from the start whose next state lies `step` away, with the given cost (zero
+    /// controls: decide reads costs, states and whether the first control collides).
+    fn plan_via(p: &Problem<6, 3, DoubleIntegrator>, step: [f64; 3], cost: f64, marker: f64) -> Plan<6, 3> {
+        let mut next = p.start;
+        for i in 0..3 {
+            next[i] += step[i];
+        }
+        let mut last = next;
+        last[2] += 0.1;
+        Plan {
+            states: vec![p.start, next, last],
+            controls: vec![Control::<3>::new(marker, 0.0, 0.0); 2],
+            cost,
+            next_children: vec![],
+        }
+    }
+
     #[test]
-    fn picks_the_cheapest_plan_from_the_observed_state_and_the_planner_control_without_candidates() {
+    fn the_observed_state_reorders_two_plans_and_the_cheaper_from_there_is_followed() {
         let p = problem();
-        let plans = vec![straight(&p, 0.2, 3), straight(&p, 0.1, 2)];
-        let d = decide(&p, &SquaredEuclidean, &plans, &[], None, &p.start, RULES);
-        let cheaper =
-            if recost(&p.system, &plans[0], &p.start) <= recost(&p.system, &plans[1], &p.start) { 0 } else { 1 };
-        match d {
-            Decision::Follow { plan, control, source, .. } => {
-                assert_eq!(plan, cheaper);
-                assert_eq!(control, plans[cheaper].controls[0]);
-                assert_eq!(source, Source::Planner);
-            }
-            other => panic!("expected to follow, got {other:?}"),
+        // A: cost 1.0, next state 0.5 ahead in x. B: cost 1.2, next state 0.5 aside in y.
+        let plans = vec![plan_via(&p, [0.5, 0.0, 0.0], 1.0, 0.01), plan_via(&p, [0.0, 0.5, 0.0], 1.2, 0.02)];
+        let follows = |observed: &State<6>| match decide(&p, &SquaredEuclidean, &plans, &[], None, observed, RULES) {
+            Decision::Follow { plan, control, source: Source::Planner, .. } => (plan, control[0]),
+            other => panic!("expected to follow the planner's control, got {other:?}"),
+        };
+        // At the root: A recosts to 1.0 − 0.5 + 0.5 = 1.0, B to 1.2: A.
+        assert_eq!(follows(&p.start), (0, 0.01));
+        // 0.3 aside in y: A recosts to 1.0 − 0.5 + √(0.5² + 0.3²) ≈ 1.083, B to 1.2 − 0.5 + 0.2 = 0.9: B.
+        let mut aside = p.start;
+        aside[1] += 0.3;
+        assert_eq!(follows(&aside), (1, 0.02));
+        // Equal recosts go to the lower index (the planner's order): at 45°, both ≈ 0.5 − 0.5 + d.
+        let tied = vec![plan_via(&p, [0.5, 0.0, 0.0], 1.0, 0.01), plan_via(&p, [0.0, 0.5, 0.0], 1.0, 0.02)];
+        match decide(&p, &SquaredEuclidean, &tied, &[], None, &p.start, RULES) {
+            Decision::Follow { plan, .. } => assert_eq!(plan, 0),
+            other => panic!("{other:?}"),
         }
     }
 
@@ -285,6 +316,49 @@ mod tests {
                 assert_eq!(control, u);
             }
             other => panic!("expected to follow, got {other:?}"),
+        }
+    }
+
+    /// A plan rooted just inside the goal region that stays there, and a state just
+    /// outside it, moving towards it (braking lands inside).
+    fn finished_plan_and_outside(p: &Problem<6, 3, DoubleIntegrator>) -> (Plan<6, 3>, State<6>) {
+        let mut plan = straight(p, 0.0, 2);
+        for s in &mut plan.states {
+            s[0] = p.goal[0] - 0.15;
+        }
+        let mut outside = plan.states[0];
+        outside[0] = p.goal[0] - 0.2;
+        outside[3] = 0.1;
+        (plan, outside)
+    }
+
+    #[test]
+    fn without_the_optimiser_a_finished_plan_asks_for_a_restart_plan_not_an_approach() {
+        let p = problem();
+        let (plan, outside) = finished_plan_and_outside(&p);
+        let off = Rules { optimiser: false, ..RULES };
+        let d = decide(&p, &SquaredEuclidean, std::slice::from_ref(&plan), &[], None, &outside, off);
+        assert!(matches!(&d, Decision::Restart { reason } if reason.contains("final approach")), "{d:?}");
+    }
+
+    #[test]
+    fn without_the_optimiser_its_candidates_are_never_executed() {
+        let p = problem();
+        let plans = vec![straight(&p, 0.1, 2)];
+        let next = plans[0].states[1];
+        let mut observed = p.start;
+        observed[3] -= 0.02;
+        let children = vec![Child { state: next, control: plans[0].controls[0] }];
+        let u = Control::<3>::new(0.124, 0.0, 0.0);
+        let cands =
+            Candidates { children: 1, samples: vec![observed], controls: vec![u], errors: vec![0.0], iterations: 1 };
+        let off = Rules { optimiser: false, ..RULES };
+        match decide(&p, &SquaredEuclidean, &plans, &children, Some(&cands), &observed, off) {
+            Decision::Follow { control, source, .. } => {
+                assert_eq!(source, Source::Planner);
+                assert_eq!(control, plans[0].controls[0]);
+            }
+            other => panic!("expected the planner's control, got {other:?}"),
         }
     }
 
@@ -347,7 +421,7 @@ mod tests {
     #[test]
     fn without_repair_a_colliding_cycle_asks_for_a_restart() {
         let (p, plan, observed) = drifting_at_a_wall();
-        let off = Rules { repair: false, ..RULES };
+        let off = Rules { optimiser: false, ..RULES };
         let d = decide(&p, &SquaredEuclidean, std::slice::from_ref(&plan), &[], None, &observed, off);
         assert!(matches!(d, Decision::Restart { .. }), "{d:?}");
     }

@@ -104,7 +104,7 @@ impl service::SystemBody for Job {
                     continue;
                 }
                 cycle = c.header.cycle;
-                let one_interval = received + (c.duration_s * wall_per_s * 1e9) as u64;
+                let one_interval = deadline_after(received, scaled_ns(c.duration_s, wall_per_s));
                 let end_ns = match c.end_ns {
                     _ if !realtime => 0,
                     0 => one_interval,

@@ -14,9 +14,8 @@
 //!    the synchroniser does) and a work report (`cycles.csv`: module `synchroniser`,
 //!    `work`, the computation's span, budget = the deadline in ns (realtime) or the
 //!    iterations (lockstep), done = iterations run);
-//! 3. waits for observation k and records cycle k (`CycleRecord`: source
-//!    `SOURCE_PLANNER`, the controller's own control (there is no other source); plan 0;
-//!    nominal = the expected state);
+//! 3. waits for observation k and records cycle k (`CycleRecord`: source `SOURCE_MPPI`,
+//!    the controller's own control; plan 0; nominal = the expected state);
 //! 4. ends at the goal region, the cycle limit, the wall limit, or a rejected (or missing,
 //!    realtime) observation, with the synchroniser's summary: cost = Σ metric distance
 //!    between consecutive observed states, mean tracking error (observed vs expected),
@@ -69,10 +68,12 @@ impl service::SystemBody for Job {
         let mut mppi = Mppi::new(system.clone(), scene, settings.clone()).map_err(|e| other(format!("MPPI: {e}")))?;
         let problem = Problem::from_scene(system, scene);
         let realtime = f.clock == ClockMode::Realtime;
-        let wall_ns = |plant_s: f64| (plant_s * f.time_scale * 1e9) as u64;
+        let wall_ns = |plant_s: f64| scaled_ns(plant_s, f.time_scale);
         let dt_ns = wall_ns(f.dt);
         let grace_ns = dt_ns.max(500_000_000);
         let budget_ns = wall_ns(f.dt * f.optimise.fraction);
+        // Cycle k0 + n of a schedule anchored at t0.
+        let slot_of = |t0: u64, n: u64| deadline_after(t0, n.saturating_mul(dt_ns));
 
         let observations = ctx.bus.inbox::<Observation>(&names::OBSERVATION)?;
         let health = ctx.bus.inbox::<Health>(&names::HEALTH)?;
@@ -134,7 +135,7 @@ impl service::SystemBody for Job {
                      missed: &mut u64|
          -> Result<std::result::Result<Cycle<NX, NU>, Exit>> {
             let start_ns = monotonic_ns();
-            let deadline = realtime.then(|| Instant::now() + Duration::from_nanos(budget_ns));
+            let deadline = realtime.then(|| Instant::now().checked_add(Duration::from_nanos(budget_ns))).flatten();
             let cycle_seed = f.seed ^ k;
             let step = match ctx.work(k, |_| mppi.control(&x, cycle_seed, deadline))? {
                 Ok(step) => step,
@@ -145,11 +146,13 @@ impl service::SystemBody for Job {
             let now = monotonic_ns();
             let slot = if realtime {
                 match *schedule {
-                    Some((k0, t0)) if k > k0 && now <= t0 + (k - k0) * dt_ns + dt_ns => t0 + (k - k0) * dt_ns,
+                    Some((k0, t0)) if k > k0 && now <= deadline_after(slot_of(t0, k - k0), dt_ns) => {
+                        slot_of(t0, k - k0)
+                    }
                     prev => {
                         if let Some((k0, t0)) = prev {
                             *missed += 1;
-                            let slot = t0 + (k - k0) * dt_ns;
+                            let slot = slot_of(t0, k.saturating_sub(k0));
                             tracing::warn!(
                                 cycle = k,
                                 late_ms = now.saturating_sub(slot) as f64 * 1e-6,
@@ -164,7 +167,7 @@ impl service::SystemBody for Job {
             } else {
                 now
             };
-            let due_ns = if realtime { slot + dt_ns } else { 0 };
+            let due_ns = if realtime { deadline_after(slot, dt_ns) } else { 0 };
             command.send(Command {
                 header: ctx.bus.header(k),
                 mode: MODE_APPLY,
@@ -172,7 +175,7 @@ impl service::SystemBody for Job {
                 control: to_bus(&step.control),
                 expected: to_bus(&expected),
                 duration_s: f.dt,
-                next_deadline_ns: if realtime { due_ns + dt_ns.max(100_000_000) } else { 0 },
+                next_deadline_ns: if realtime { deadline_after(due_ns, dt_ns.max(100_000_000)) } else { 0 },
                 end_ns: due_ns,
             })?;
             let (unit, budget) =
@@ -241,7 +244,7 @@ impl service::SystemBody for Job {
                         return Ok(Step::idle(c.k));
                     }
                     let x = from_bus::<NX>(&obs.state);
-                    totals.execution_ns += monotonic_ns() - c.start_ns;
+                    totals.execution_ns += monotonic_ns().saturating_sub(c.start_ns);
                     totals.tracking_sum += system.distance(&x, &c.expected);
                     totals.tracking_n += 1;
                     totals.cost += system.distance(&observed, &x);
@@ -252,7 +255,7 @@ impl service::SystemBody for Job {
                         nominal: to_bus(&c.expected),
                         control: to_bus(&c.control),
                         plan: 0,
-                        source: SOURCE_PLANNER,
+                        source: SOURCE_MPPI,
                         fallbacks: 0,
                         _pad: 0,
                         last_input_ns: received_ns,
@@ -262,7 +265,7 @@ impl service::SystemBody for Job {
                         Some((OUTCOME_GOAL, ""))
                     } else if c.k >= f.max_cycles {
                         Some((OUTCOME_CYCLE_LIMIT, "cycle limit"))
-                    } else if (monotonic_ns() - run_start_ns) as f64 * 1e-9 > f.max_wall_s {
+                    } else if seconds_between(run_start_ns, monotonic_ns()) > f.max_wall_s {
                         Some((OUTCOME_TIME_LIMIT, "wall-clock limit"))
                     } else {
                         None
@@ -290,7 +293,7 @@ impl service::SystemBody for Job {
                 }
                 Some(c) => {
                     // Realtime: the plant must answer within its interval and a grace.
-                    if realtime && c.due_ns > 0 && monotonic_ns() > c.due_ns + grace_ns {
+                    if realtime && c.due_ns > 0 && monotonic_ns() > deadline_after(c.due_ns, grace_ns) {
                         finish(c.k, &totals, OUTCOME_BRIDGE_FAULT, "no observation from the bridge")?;
                         finished = true;
                         return Ok(Step::idle(c.k));
@@ -300,7 +303,7 @@ impl service::SystemBody for Job {
             }
             let now = monotonic_ns();
             Ok(match &cycle {
-                Some(c) if c.due_ns > 0 => Step::by((c.due_ns + grace_ns).max(now + 1_000_000), c.k),
+                Some(c) if c.due_ns > 0 => Step::by(deadline_after(c.due_ns, grace_ns).max(now + 1_000_000), c.k),
                 Some(c) => Step::idle(c.k),
                 None => Step::idle(0),
             })

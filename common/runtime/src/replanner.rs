@@ -75,12 +75,17 @@ pub fn find_node<const NX: usize, const NU: usize>(
 
 /// The Instant of a CLOCK_MONOTONIC stamp (Instant is CLOCK_MONOTONIC on Linux).
 pub fn instant_of(stamp_ns: u64) -> Instant {
-    let now = monotonic_ns();
-    if stamp_ns >= now {
-        Instant::now() + Duration::from_nanos(stamp_ns - now)
+    let (now, instant) = (monotonic_ns(), Instant::now());
+    let shifted = if stamp_ns >= now {
+        instant.checked_add(Duration::from_nanos(stamp_ns - now))
     } else {
-        Instant::now() - Duration::from_nanos(now - stamp_ns)
-    }
+        instant.checked_sub(Duration::from_nanos(now - stamp_ns))
+    };
+    // Beyond what an Instant holds: the far future stays far (a year), the far past is now.
+    shifted.unwrap_or_else(|| match stamp_ns >= now {
+        true => instant + Duration::from_secs(365 * 86_400),
+        false => instant,
+    })
 }
 
 /// The planner's solutions with the children of each one's next state.

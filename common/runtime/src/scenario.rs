@@ -775,6 +775,24 @@ fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> {
     }
     seconds("supervision.health_timeout_s", s.health_timeout_s)?;
     seconds("supervision.stop_timeout_s", s.stop_timeout_s)?;
+    if f.clock == ClockMode::Realtime {
+        // Every realtime budget becomes a deadline `now + budget × time_scale`.
+        for (field, plant_s) in
+            [("dt", f.dt), ("offline.seconds", f.offline.seconds), ("replan.restart_seconds", f.replan.restart_seconds)]
+        {
+            let wall_s = plant_s * f.time_scale;
+            if !(wall_s <= MAX_SECONDS) {
+                return e(
+                    field,
+                    format!(
+                        "{field} × time_scale = {plant_s} × {} = {wall_s:e} s of wall time: a deadline may lie at \
+                         most {MAX_SECONDS:e} s ahead",
+                        f.time_scale
+                    ),
+                );
+            }
+        }
+    }
     // The n-th restart waits backoff_ms × 2^n: the last one must stay a sane time.
     let last_backoff = s.backoff_ms as f64 / 1e3 * 2f64.powf(s.max_restarts as f64);
     if last_backoff > MAX_SECONDS {
@@ -974,5 +992,23 @@ mod tests {
         }
         // Noise of 100 × the car's σ stays inside its workspace.
         assert!(edited(&[("noise_scale", "noise_scale = 100.0")]).is_ok());
+    }
+
+    #[test]
+    fn a_realtime_budget_whose_deadline_cannot_be_represented_is_refused_by_name() {
+        let realtime =
+            [("clock", "clock = \"realtime\""), ("time_scale", "time_scale = 1e5"), ("max_wall_s", "max_wall_s = 1e6")];
+        for (key, line, field) in [
+            ("seconds", "seconds = 1e6", "offline.seconds"),
+            ("restart_seconds", "restart_seconds = 1e6", "replan.restart_seconds"),
+        ] {
+            let mut edits = realtime.to_vec();
+            edits.push((key, line));
+            let e = edited(&edits).unwrap_err();
+            assert_eq!(e.field, field, "{e}");
+            assert!(e.reason.contains("a deadline may lie at most"), "{e}");
+        }
+        // The same budget in lockstep, where budgets are iteration counts, is accepted.
+        assert!(edited(&[("seconds", "seconds = 1e6")]).is_ok());
     }
 }

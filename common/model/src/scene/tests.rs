@@ -26,12 +26,17 @@ fn toml_and_neutral_json_give_the_same_scenes() {
 
 #[test]
 fn shipped_neutral_scenes_are_identical_to_the_shared_ones() {
-    // ../shared sits beside the project on developer and CI machines; skip loudly elsewhere.
+    // ../shared sits beside the project on developer and CI machines. Elsewhere the
+    // comparison is skipped loudly, and under CI=true a missing copy fails the test.
+    let ci = std::env::var("CI").is_ok_and(|v| v == "true");
     for name in ["car_two_routes", "di_boxes"] {
         let shared = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../../shared/scenes/{name}.json"));
         match std::fs::read(&shared) {
             Ok(theirs) => assert_eq!(std::fs::read(config(&format!("neutral/{name}.json"))).unwrap(), theirs, "{name}"),
-            Err(_) => eprintln!("note: {} not found; comparison skipped", shared.display()),
+            Err(e) if ci => panic!("CI=true: {} cannot be read ({e}): the comparison cannot run", shared.display()),
+            Err(_) => {
+                eprintln!("SKIPPED: {} not found; comparison not made (it fails under CI=true)", shared.display())
+            }
         }
     }
 }

@@ -458,8 +458,11 @@ impl Supervisor<'_> {
         let mut finishing: Option<Instant> = None;
         let health_timeout = Duration::from_secs_f64(f.supervision.health_timeout_s);
         let backoff = Duration::from_millis(f.supervision.backoff_ms);
+        // The backstop: the whole run, every offline round (wall time), and a margin.
+        let offline_wall = f.offline.seconds * self.scenario.wall_per_plant_second().max(1.0);
         let wall_limit =
-            Duration::from_secs_f64(f.max_wall_s + f.offline.seconds * (f.offline.retries as f64 + 1.0) + 30.0);
+            Duration::try_from_secs_f64(f.max_wall_s + offline_wall * (f.offline.retries as f64 + 1.0) + 30.0)
+                .unwrap_or(Duration::MAX);
         let send_health = |m: Module, state: u32, pid: u32| {
             let _ = health.send(Health { header: bus.header(0), module: m as u32, state, pid, _pad: 0 });
         };

@@ -228,6 +228,8 @@ pub struct Figures {
     pub restart_plans: u64,
     /// Cycles whose control was a repair from the observed state (source SOURCE_REPAIR).
     pub repairs: u64,
+    /// Executed cycles per control source, in the order of [`SOURCES`].
+    pub sources: [u64; SOURCES.len()],
     pub in_goal: bool,
 }
 
@@ -253,6 +255,9 @@ impl Figures {
             f.late_replanner += bit(FALLBACK_LATE_REPLANNER);
             f.restart_plans += bit(FALLBACK_RESTART_PLAN);
             f.repairs += u64::from(r.source == SOURCE_REPAIR);
+            if let Some(i) = SOURCES.iter().position(|(code, _)| *code == r.source) {
+                f.sources[i] += 1;
+            }
         }
         f.mean_tracking_error = if n > 0 { tracking / n as f64 } else { 0.0 };
         f.in_goal = !disk.rows.is_empty() && distance(scene, prev, &scene.goal).is_some_and(|d| d <= scene.goal_radius);
@@ -300,6 +305,11 @@ pub fn summary_json(
         },
         "restart_plans": rp,
         "repairs": fig.repairs,
+        "control_sources": SOURCES
+            .iter()
+            .zip(fig.sources)
+            .map(|((_, name), n)| (name.to_string(), serde_json::Value::from(n)))
+            .collect::<serde_json::Map<_, _>>(),
         "restarts": restarts.values().sum::<u32>(),
         "service_restarts": restarts,
     });

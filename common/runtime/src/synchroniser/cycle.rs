@@ -179,8 +179,10 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
         self.scenario.file.clock == ClockMode::Realtime
     }
 
+    /// Wall nanoseconds of `plant_s` plant seconds, saturating (validation keeps every
+    /// budget far below the clamp).
     pub(super) fn wall_ns(&self, plant_s: f64) -> u64 {
-        (plant_s * self.scenario.file.time_scale * 1e9) as u64
+        scaled_ns(plant_s, self.scenario.file.time_scale)
     }
 
     pub(super) fn is_up(&self, m: Module) -> bool {
@@ -207,12 +209,13 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
             _ => budget_s,
         };
         let slot_start = if realtime { self.slot_start(c.k, c.kind, now) } else { now };
-        c.due_ns = if realtime { slot_start + self.wall_ns(interval_s) } else { 0 };
+        c.due_ns = if realtime { deadline_after(slot_start, self.wall_ns(interval_s)) } else { 0 };
         if c.kind != Kind::Offline {
             let mode = if c.kind == Kind::Hold { MODE_HOLD } else { MODE_APPLY };
             // The executor holds the plant if the next command is not here a whole
             // interval after this one is due.
-            let next_deadline_ns = if realtime { c.due_ns + self.wall_ns(f.dt).max(100_000_000) } else { 0 };
+            let next_deadline_ns =
+                if realtime { deadline_after(c.due_ns, self.wall_ns(f.dt).max(100_000_000)) } else { 0 };
             self.ports.command(Command {
                 header: self.ports.header(c.k),
                 mode,
@@ -255,7 +258,7 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
             predicted: to_bus(&predicted),
             planner_iterations: if realtime { 0 } else { iterations },
             optimiser_steps: if realtime { 0 } else { f.optimise.steps as u64 },
-            deadline_ns: if realtime { now + self.wall_ns(budget_s) } else { 0 },
+            deadline_ns: if realtime { deadline_after(now, self.wall_ns(budget_s)) } else { 0 },
             goal: to_bus(&self.problem.goal),
         };
         if for_replanner || for_optimiser {
@@ -285,8 +288,8 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
         }
         let dt = self.wall_ns(self.scenario.file.dt);
         if let Some((k0, t0)) = self.schedule {
-            let slot = t0 + (k.saturating_sub(k0)) * dt;
-            if k > k0 && now <= slot + dt {
+            let slot = deadline_after(t0, k.saturating_sub(k0).saturating_mul(dt));
+            if k > k0 && now <= deadline_after(slot, dt) {
                 return slot;
             }
             self.missed += 1;
@@ -355,7 +358,7 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
         let _span = tracing::info_span!("cycle", module = "synchroniser", cycle = c.k).entered();
         if c.kind == Kind::Offline {
             let (_, plans) = c.plans.take().expect("ready");
-            self.totals.offline_ns += monotonic_ns() - c.start_ns;
+            self.totals.offline_ns += monotonic_ns().saturating_sub(c.start_ns);
             if self.problem.in_goal(&self.observed) {
                 self.finish(&c, OUTCOME_GOAL, "the start is in the goal region")?;
                 return Ok(None);
@@ -387,7 +390,7 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
         let x_prev = self.observed;
         let x = from_bus::<NX>(&obs.state);
         self.observed = x;
-        let elapsed = monotonic_ns() - c.start_ns;
+        let elapsed = monotonic_ns().saturating_sub(c.start_ns);
         match c.kind {
             Kind::Hold => self.totals.blocking_ns += elapsed,
             _ => {
@@ -446,7 +449,7 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
             self.finish(&c, OUTCOME_CYCLE_LIMIT, "cycle limit")?;
             return Ok(None);
         }
-        if (monotonic_ns() - self.run_start_ns) as f64 * 1e-9 > f.max_wall_s {
+        if seconds_between(self.run_start_ns, monotonic_ns()) > f.max_wall_s {
             self.finish(&c, OUTCOME_TIME_LIMIT, "wall-clock limit")?;
             return Ok(None);
         }
@@ -465,8 +468,10 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
         }
         let decision = match f.strategy {
             Strategy::Aura | Strategy::ReplanOnly | Strategy::OptimiseOnly => self.pool.install(|| {
-                let rules =
-                    Rules { restart_threshold: f.replan.restart_threshold, repair: f.strategy != Strategy::ReplanOnly };
+                let rules = Rules {
+                    restart_threshold: f.replan.restart_threshold,
+                    optimiser: f.strategy != Strategy::ReplanOnly,
+                };
                 decide(&self.problem, &loss, &plans, &c.children, candidates.as_ref(), &x, rules)
             }),
             // Mppi: never here (aura-mppi runs in the synchroniser's slot instead).
@@ -504,7 +509,7 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
                 let dist = self.problem.system.distance(&x, &landing);
                 let approach =
                     Plan { states: vec![x, landing], controls: vec![control], cost: dist, next_children: vec![] };
-                self.follow(&c, approach, 0, Source::Optimised, 0)
+                self.follow(&c, approach, 0, Source::Approach, 0)
             }
             Decision::Restart { reason } => {
                 tracing::warn!(cycle = c.k, "restart plan: {reason}");
@@ -581,6 +586,7 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
             source: match source {
                 Source::Optimised => SOURCE_OPTIMISED,
                 Source::Repair => SOURCE_REPAIR,
+                Source::Approach => SOURCE_APPROACH,
                 Source::Planner => SOURCE_PLANNER,
             },
             fallbacks,

@@ -120,7 +120,7 @@ impl service::SystemBody for Job {
                         // Realtime: the plant must answer within its interval and a grace.
                         if sync.realtime() && c.kind != Kind::Offline && c.obs.is_none() && c.due_ns > 0 {
                             let grace = sync.wall_ns(f.dt).max(500_000_000);
-                            if monotonic_ns() > c.due_ns + grace {
+                            if monotonic_ns() > deadline_after(c.due_ns, grace) {
                                 sync.finish(&c, OUTCOME_BRIDGE_FAULT, "no observation from the bridge")?;
                                 return Ok(Step::idle(c.k));
                             }
@@ -134,7 +134,7 @@ impl service::SystemBody for Job {
             Ok(match &cycle {
                 Some(c) if c.due_ns > now => Step::by(c.due_ns, c.k),
                 Some(c) if c.due_ns > 0 && c.obs.is_none() => {
-                    Step::by((c.due_ns + sync.wall_ns(f.dt).max(500_000_000)).max(now + 1_000_000), c.k)
+                    Step::by(deadline_after(c.due_ns, sync.wall_ns(f.dt).max(500_000_000)).max(now + 1_000_000), c.k)
                 }
                 Some(c) => Step::idle(c.k),
                 None => Step::idle(0),
