@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 # ---- layouts ---------------------------------------------------------------------------
 
-BUS_VERSION = 5  # header.rs: bump with any layout change
+BUS_VERSION = 6  # header.rs: bump with any layout change
 MAX_DIM = 8  # vector.rs
 
 # Module numbers (header.rs `Module`).

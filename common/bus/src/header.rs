@@ -3,7 +3,7 @@ use iceoryx2::prelude::ZeroCopySend;
 
 /// The layout version of every message in this crate. Bump it whenever any layout changes:
 /// a receiver refuses messages of another version instead of misreading them.
-pub const BUS_VERSION: u32 = 5;
+pub const BUS_VERSION: u32 = 6;
 
 /// The process that sent a message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]

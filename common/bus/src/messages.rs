@@ -123,7 +123,15 @@ pub struct TargetHeader {
     /// The goal to plan to (a run of several laps goes back and forth); dimension 0: the
     /// scene's goal.
     pub goal: Vector,
+    /// The tree node `root` names, as the plan set named it: the tree's epoch and the
+    /// node's key ([`NODE_NONE`] for a restart target from a state that is no tree node).
+    /// A re-root is made at that node, never at a node found by comparing states.
+    pub epoch: u64,
+    pub node: u64,
 }
+
+/// [`TargetHeader::node`], [`PlanEntry::node`]: no tree node.
+pub const NODE_NONE: u64 = u64::MAX;
 
 /// A tree edge into a child: the child's state and the control that reaches it.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
@@ -152,6 +160,10 @@ pub struct PlanSetHeader {
     /// When the replanner received the target it answers (the sync → replanner hop).
     pub target_received_ns: u64,
     pub work_start_ns: u64,
+    /// The tree the plan set's node keys belong to (a new one after every reset of the
+    /// replanner's tree, and unique to the replanner process), and the root's key.
+    pub epoch: u64,
+    pub root_node: u64,
 }
 
 /// [`PlanEntry::role`]: a state of the plan's path (`index` along it).
@@ -171,6 +183,8 @@ pub struct PlanEntry {
     pub cost: f64,
     pub state: Vector,
     pub control: Vector,
+    /// The tree node of `state` (its key in the plan set's epoch).
+    pub node: u64,
 }
 
 // ---- optimiser → synchroniser ---------------------------------------------------------------

@@ -997,6 +997,8 @@ mod tests {
             optimiser_steps: 25,
             deadline_ns: 0,
             goal: Vector::default(),
+            epoch: 1 << 32,
+            node: 7,
         };
         (hd, vec![edge(), edge()])
     }
@@ -1035,7 +1037,7 @@ mod tests {
     }
 
     fn entry(plan: u32, role: u32, control: Vector) -> PlanEntry {
-        PlanEntry { plan, role, cost: 3.0 + plan as f64, state: x(), control }
+        PlanEntry { plan, role, cost: 3.0 + plan as f64, state: x(), control, node: 0 }
     }
 
     fn plan_set() -> (PlanSetHeader, Vec<PlanEntry>) {

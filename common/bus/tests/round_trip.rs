@@ -35,6 +35,7 @@ fn fixed_and_slice_messages_round_trip_and_leave_nothing_behind() {
             cost: 2.5,
             state: Vector::from_slice(&[i as f64]),
             control: Vector::default(),
+            node: u64::from(i),
         };
         let records: Vec<PlanEntry> = (0..6).map(entry).collect();
         let header = PlanSetHeader { header: bus.header(3), plans: 1, ..Default::default() };

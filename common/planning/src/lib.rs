@@ -30,4 +30,4 @@ pub use planner::{
     build, AnytimePlanner, Budget, Improvement, PlannerKind, PlannerSettings, Progress, RerootError, Solution,
 };
 pub use problem::Problem;
-pub use tree::{Node, NodeId, Tree};
+pub use tree::{Node, NodeId, NodeKey, Tree};

@@ -5,6 +5,11 @@ use aura_model::{Control, State};
 /// Index of a node slot in the arena.
 pub type NodeId = u32;
 
+/// A node's name for other processes: unique among the nodes a tree ever held since its
+/// last reset, and kept by a re-root (which renumbers the slots). `(Tree::epoch, key)` names
+/// one node for the tree's whole life.
+pub type NodeKey = u64;
+
 /// A tree node: the state reached, the control of the edge from its parent, its cost.
 #[derive(Debug, Clone)]
 pub struct Node<const NX: usize, const NU: usize> {
@@ -18,6 +23,8 @@ pub struct Node<const NX: usize, const NU: usize> {
     /// Bumped whenever the slot is freed, so a stale id can be told apart from its reuse.
     pub generation: u32,
     pub alive: bool,
+    /// The node's stable name ([`NodeKey`]); the root of a fresh tree has key 0.
+    pub key: NodeKey,
 }
 
 /// An arena tree. Ids stay valid until the node is removed or the tree is re-rooted
@@ -28,12 +35,16 @@ pub struct Tree<const NX: usize, const NU: usize> {
     free: Vec<NodeId>,
     root: NodeId,
     alive: usize,
+    /// The key the next added node gets.
+    next_key: NodeKey,
+    /// How many times the tree was reset: keys of an earlier epoch name nothing here.
+    epoch: u64,
 }
 
 impl<const NX: usize, const NU: usize> Tree<NX, NU> {
     /// A tree holding only `root`.
     pub fn new(root: State<NX>) -> Self {
-        Tree { nodes: vec![Self::root_node(root)], free: Vec::new(), root: 0, alive: 1 }
+        Tree { nodes: vec![Self::root_node(root)], free: Vec::new(), root: 0, alive: 1, next_key: 1, epoch: 0 }
     }
 
     fn root_node(state: State<NX>) -> Node<NX, NU> {
@@ -45,11 +56,34 @@ impl<const NX: usize, const NU: usize> Tree<NX, NU> {
             cost: 0.0,
             generation: 0,
             alive: true,
+            key: 0,
         }
     }
 
     pub fn root(&self) -> NodeId {
         self.root
+    }
+
+    /// How many times the tree was reset (0 for a new tree): with [`Node::key`], the name
+    /// of a node across processes.
+    pub fn epoch(&self) -> u64 {
+        self.epoch
+    }
+
+    /// The live node with `key` within `depth` levels below the root (breadth-first): the
+    /// replanner's re-root target is a child of the root, or deeper when it fell behind.
+    pub fn find_key(&self, key: NodeKey, depth: usize) -> Option<NodeId> {
+        let mut level = vec![self.root];
+        for _ in 0..=depth {
+            if level.is_empty() {
+                break;
+            }
+            if let Some(&id) = level.iter().find(|&&id| self.nodes[id as usize].key == key) {
+                return Some(id);
+            }
+            level = level.iter().flat_map(|&id| self.nodes[id as usize].children.iter().copied()).collect();
+        }
+        None
     }
 
     /// Number of live nodes.
@@ -111,9 +145,12 @@ impl<const NX: usize, const NU: usize> Tree<NX, NU> {
     pub fn add(&mut self, parent: NodeId, state: State<NX>, control: Control<NU>, edge_cost: f64) -> NodeId {
         debug_assert!(self.contains(parent));
         let cost = self.nodes[parent as usize].cost + edge_cost;
+        let key = self.next_key;
+        self.next_key += 1;
         let id = match self.free.pop() {
             Some(id) => {
                 let n = &mut self.nodes[id as usize];
+                n.key = key;
                 n.state = state;
                 n.control = control;
                 n.parent = Some(parent);
@@ -131,6 +168,7 @@ impl<const NX: usize, const NU: usize> Tree<NX, NU> {
                     cost,
                     generation: 0,
                     alive: true,
+                    key,
                 });
                 (self.nodes.len() - 1) as NodeId
             }
@@ -201,6 +239,8 @@ impl<const NX: usize, const NU: usize> Tree<NX, NU> {
         self.free.clear();
         self.root = 0;
         self.alive = 1;
+        self.next_key = 1;
+        self.epoch += 1;
     }
 
     /// Makes `new_root` the root: keeps only its descendants, compacted in breadth-first
@@ -353,6 +393,8 @@ mod tests {
                 assert_eq!(map[old as usize], Some(new as NodeId));
                 let (n, o) = (t.node(new as NodeId), before.node(old));
                 assert_eq!(n.state, o.state);
+                assert_eq!(n.key, o.key, "round {round}: a re-root keeps every node's key");
+                assert_eq!(t.find_key(o.key, usize::MAX), Some(new as NodeId));
                 let children: Vec<_> = o.children.iter().map(|&c| map[c as usize].unwrap()).collect();
                 assert_eq!(n.children, children, "round {round}: children in order");
                 match n.parent {
@@ -379,6 +421,22 @@ mod tests {
         assert_eq!((t.len(), t.slots(), t.root()), (1, 1, 0));
         assert_eq!(t.state(0), &s(5.0));
         assert_eq!(t.nodes.capacity(), capacity);
+        assert_eq!((t.epoch(), t.node(0).key), (1, 0), "a reset begins a new epoch of keys");
+    }
+
+    #[test]
+    fn keys_are_never_reused_within_an_epoch() {
+        let mut t = Tree::<1, 1>::new(s(0.0));
+        let a = t.add(0, s(1.0), Control::<1>::zeros(), 1.0);
+        let b = t.add(a, s(2.0), Control::<1>::zeros(), 1.0);
+        let kb = t.node(b).key;
+        t.remove_leaf(b);
+        let c = t.add(a, s(3.0), Control::<1>::zeros(), 1.0);
+        assert_eq!(c, b, "the slot is reused");
+        assert_ne!(t.node(c).key, kb, "its key is not");
+        assert_eq!(t.find_key(kb, 5), None);
+        assert_eq!(t.find_key(t.node(c).key, 5), Some(c));
+        assert_eq!(t.find_key(t.node(c).key, 0), None, "deeper than asked");
     }
 
     #[test]

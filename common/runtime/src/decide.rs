@@ -3,6 +3,7 @@
 //! restart plan when the observed state has left every plan.
 use crate::approach::{approach_goal, repair_towards};
 use crate::plans::Plan;
+use aura_bus::NODE_NONE;
 use aura_model::{Control, State, System};
 use aura_optimise::{choose_control, edge_valid, Candidates, Child, ChoiceSource, TerminalLoss};
 use aura_planning::Problem;
@@ -104,12 +105,13 @@ pub struct Rules {
 /// Paper Alg. 1, synchronisation: decides from the observed state.
 ///
 /// `children` are the children the optimiser was given this cycle (the order of its
-/// candidate batch); `candidates` is its batch if it came in time.
+/// candidate batch) with their tree nodes; `candidates` is its batch if it came in time.
+/// A plan's next state takes the candidates of the child that is the same tree node.
 pub fn decide<const NX: usize, const NU: usize, S, L>(
     problem: &Problem<NX, NU, S>,
     loss: &L,
     plans: &[Plan<NX, NU>],
-    children: &[Child<NX, NU>],
+    children: (&[Child<NX, NU>], &[u64]),
     candidates: Option<&Candidates<NX, NU>>,
     observed: &State<NX>,
     rules: Rules,
@@ -184,7 +186,8 @@ where
             reason: format!("the planner's control collides from the observed state ({reason}){unrepaired}"),
         }
     };
-    let child = children.iter().position(|c| c.state == next);
+    let (_, child_nodes) = children;
+    let child = child_nodes.iter().position(|&n| n != NODE_NONE && n == plan.node(1));
     match (candidates.filter(|_| rules.optimiser), child) {
         (Some(c), Some(j)) if j < c.children => {
             // The child's own edge control is the nominal choice inside choose_control.
@@ -210,6 +213,7 @@ mod tests {
     use aura_optimise::SquaredEuclidean;
 
     const RULES: Rules = Rules { restart_threshold: 0.5, optimiser: true };
+    const NO_CHILDREN: (&[Child<6, 3>], &[u64]) = (&[], &[]);
 
     fn problem() -> Problem<6, 3, DoubleIntegrator> {
         let system = DoubleIntegrator {
@@ -245,7 +249,9 @@ mod tests {
             states.push(p.system.propagate(states.last().unwrap(), &u, 1.0));
         }
         let cost = states.windows(2).map(|w| p.system.distance(&w[0], &w[1])).sum();
-        Plan { states, controls: vec![u; n], cost, next_children: vec![] }
+        // Keys 0, 1, …: the plan's next state is tree node 1.
+        let nodes = (0..states.len() as u64).collect();
+        Plan { states, controls: vec![u; n], cost, next_children: vec![], nodes, next_child_nodes: vec![] }
     }
 
     /// A plan from the start whose next state lies `step` away, with the given cost (zero
@@ -257,12 +263,7 @@ mod tests {
         }
         let mut last = next;
         last[2] += 0.1;
-        Plan {
-            states: vec![p.start, next, last],
-            controls: vec![Control::<3>::new(marker, 0.0, 0.0); 2],
-            cost,
-            next_children: vec![],
-        }
+        Plan::loose(vec![p.start, next, last], vec![Control::<3>::new(marker, 0.0, 0.0); 2], cost)
     }
 
     #[test]
@@ -270,10 +271,11 @@ mod tests {
         let p = problem();
         // A: cost 1.0, next state 0.5 ahead in x. B: cost 1.2, next state 0.5 aside in y.
         let plans = vec![plan_via(&p, [0.5, 0.0, 0.0], 1.0, 0.01), plan_via(&p, [0.0, 0.5, 0.0], 1.2, 0.02)];
-        let follows = |observed: &State<6>| match decide(&p, &SquaredEuclidean, &plans, &[], None, observed, RULES) {
-            Decision::Follow { plan, control, source: Source::Planner, .. } => (plan, control[0]),
-            other => panic!("expected to follow the planner's control, got {other:?}"),
-        };
+        let follows =
+            |observed: &State<6>| match decide(&p, &SquaredEuclidean, &plans, NO_CHILDREN, None, observed, RULES) {
+                Decision::Follow { plan, control, source: Source::Planner, .. } => (plan, control[0]),
+                other => panic!("expected to follow the planner's control, got {other:?}"),
+            };
         // At the root: A recosts to 1.0 − 0.5 + 0.5 = 1.0, B to 1.2: A.
         assert_eq!(follows(&p.start), (0, 0.01));
         // 0.3 aside in y: A recosts to 1.0 − 0.5 + √(0.5² + 0.3²) ≈ 1.083, B to 1.2 − 0.5 + 0.2 = 0.9: B.
@@ -282,7 +284,7 @@ mod tests {
         assert_eq!(follows(&aside), (1, 0.02));
         // Equal recosts go to the lower index (the planner's order): at 45°, both ≈ 0.5 − 0.5 + d.
         let tied = vec![plan_via(&p, [0.5, 0.0, 0.0], 1.0, 0.01), plan_via(&p, [0.0, 0.5, 0.0], 1.0, 0.02)];
-        match decide(&p, &SquaredEuclidean, &tied, &[], None, &p.start, RULES) {
+        match decide(&p, &SquaredEuclidean, &tied, NO_CHILDREN, None, &p.start, RULES) {
             Decision::Follow { plan, .. } => assert_eq!(plan, 0),
             other => panic!("{other:?}"),
         }
@@ -294,7 +296,10 @@ mod tests {
         let plans = vec![straight(&p, 0.2, 3)];
         let mut far = p.start;
         far[1] += 1.0;
-        assert!(matches!(decide(&p, &SquaredEuclidean, &plans, &[], None, &far, RULES), Decision::Restart { .. }));
+        assert!(matches!(
+            decide(&p, &SquaredEuclidean, &plans, NO_CHILDREN, None, &far, RULES),
+            Decision::Restart { .. }
+        ));
     }
 
     #[test]
@@ -310,7 +315,7 @@ mod tests {
         let children = vec![Child { state: next, control: plans[0].controls[0] }];
         let cands =
             Candidates { children: 1, samples: vec![observed], controls: vec![u], errors: vec![0.0], iterations: 1 };
-        match decide(&p, &SquaredEuclidean, &plans, &children, Some(&cands), &observed, RULES) {
+        match decide(&p, &SquaredEuclidean, &plans, (&children, &[1]), Some(&cands), &observed, RULES) {
             Decision::Follow { control, source, .. } => {
                 assert_eq!(source, Source::Optimised);
                 assert_eq!(control, u);
@@ -337,7 +342,7 @@ mod tests {
         let p = problem();
         let (plan, outside) = finished_plan_and_outside(&p);
         let off = Rules { optimiser: false, ..RULES };
-        let d = decide(&p, &SquaredEuclidean, std::slice::from_ref(&plan), &[], None, &outside, off);
+        let d = decide(&p, &SquaredEuclidean, std::slice::from_ref(&plan), NO_CHILDREN, None, &outside, off);
         assert!(matches!(&d, Decision::Restart { reason } if reason.contains("final approach")), "{d:?}");
     }
 
@@ -353,7 +358,7 @@ mod tests {
         let cands =
             Candidates { children: 1, samples: vec![observed], controls: vec![u], errors: vec![0.0], iterations: 1 };
         let off = Rules { optimiser: false, ..RULES };
-        match decide(&p, &SquaredEuclidean, &plans, &children, Some(&cands), &observed, off) {
+        match decide(&p, &SquaredEuclidean, &plans, (&children, &[1]), Some(&cands), &observed, off) {
             Decision::Follow { control, source, .. } => {
                 assert_eq!(source, Source::Planner);
                 assert_eq!(control, plans[0].controls[0]);
@@ -374,7 +379,7 @@ mod tests {
         let mut outside = plan.states[0];
         outside[0] = p.goal[0] - 0.2;
         outside[3] = 0.1;
-        match decide(&p, &SquaredEuclidean, std::slice::from_ref(&plan), &[], None, &outside, RULES) {
+        match decide(&p, &SquaredEuclidean, std::slice::from_ref(&plan), NO_CHILDREN, None, &outside, RULES) {
             Decision::Approach { control, landing } => {
                 assert!(p.in_goal(&landing), "{landing:?}");
                 assert_eq!(p.system.propagate(&outside, &control, 1.0), landing);
@@ -384,7 +389,7 @@ mod tests {
         // From inside, or for a plan that still leads into the goal, it is followed.
         let lead_in = straight(&p, 0.2, 3);
         assert!(matches!(
-            decide(&p, &SquaredEuclidean, &[lead_in], &[], None, &p.start, RULES),
+            decide(&p, &SquaredEuclidean, &[lead_in], NO_CHILDREN, None, &p.start, RULES),
             Decision::Follow { .. }
         ));
     }
@@ -407,7 +412,7 @@ mod tests {
     fn when_every_control_collides_a_repair_from_the_observed_state_reaches_the_next_state() {
         let (p, plan, observed) = drifting_at_a_wall();
         let next = plan.states[1];
-        match decide(&p, &SquaredEuclidean, std::slice::from_ref(&plan), &[], None, &observed, RULES) {
+        match decide(&p, &SquaredEuclidean, std::slice::from_ref(&plan), NO_CHILDREN, None, &observed, RULES) {
             Decision::Follow { plan: 0, control, next: n, source: Source::Repair } => {
                 assert_eq!(n, next);
                 assert!(edge_valid(&p.system, &p.world, &observed, &control, 1.0, p.collision_step));
@@ -422,7 +427,7 @@ mod tests {
     fn without_repair_a_colliding_cycle_asks_for_a_restart() {
         let (p, plan, observed) = drifting_at_a_wall();
         let off = Rules { optimiser: false, ..RULES };
-        let d = decide(&p, &SquaredEuclidean, std::slice::from_ref(&plan), &[], None, &observed, off);
+        let d = decide(&p, &SquaredEuclidean, std::slice::from_ref(&plan), NO_CHILDREN, None, &observed, off);
         assert!(matches!(d, Decision::Restart { .. }), "{d:?}");
     }
 }

@@ -116,6 +116,12 @@ impl SystemVisitor for Job<'_> {
                 if t.kind == TARGET_FINISH {
                     continue;
                 }
+                if let Some(why) = replanner.refusal(&t) {
+                    return Err(crate::error::other(format!(
+                        "the replanner refused the target of cycle {}: {why}",
+                        t.header.cycle
+                    )));
+                }
                 let a = replanner.answer(&t)?;
                 let h = PlanSetHeader {
                     header: Header::now(Module::Replanner, 0, t.header.cycle),
@@ -126,6 +132,8 @@ impl SystemVisitor for Job<'_> {
                     tree_nodes: a.tree_nodes,
                     target_received_ns: 0,
                     work_start_ns: 0,
+                    epoch: a.epoch,
+                    root_node: a.root_node,
                 };
                 c.accept_plan_set(h, &a.entries, monotonic_ns());
                 let children = children_of::<NX, NU>(&t, &edges);

@@ -12,7 +12,7 @@ use crate::service::{self, Ctx, Exit};
 use aura_bus::*;
 use aura_model::{Scene, State, System};
 use aura_optimise::Child;
-use aura_planning::{build, AnytimePlanner, Budget, NodeId, PlannerSettings, Problem, Progress, Tree};
+use aura_planning::{build, AnytimePlanner, Budget, NodeId, PlannerSettings, Problem, Progress};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -56,22 +56,9 @@ pub fn run_cancellable<const NX: usize, const NU: usize, S: System<NX, NU>>(
     }
 }
 
-/// The node whose state is exactly `state`, searched breadth-first from the root to `depth`
-/// (the target is a child of the root, or deeper when the replanner fell behind).
-pub fn find_node<const NX: usize, const NU: usize>(
-    tree: &Tree<NX, NU>,
-    state: &State<NX>,
-    depth: usize,
-) -> Option<NodeId> {
-    let mut level = vec![tree.root()];
-    for _ in 0..=depth {
-        if let Some(&id) = level.iter().find(|&&id| tree.state(id) == state) {
-            return Some(id);
-        }
-        level = level.iter().flat_map(|&id| tree.children(id).map(|(c, _, _)| c)).collect();
-    }
-    None
-}
+/// How deep below the root a re-root target may lie: a child of the root, or deeper when
+/// the replanner fell behind (a late plan set: the synchroniser followed π* on).
+const TARGET_DEPTH: usize = 3;
 
 /// The Instant of a CLOCK_MONOTONIC stamp (Instant is CLOCK_MONOTONIC on Linux).
 pub fn instant_of(stamp_ns: u64) -> Instant {
@@ -94,15 +81,23 @@ pub fn plan_set<const NX: usize, const NU: usize, S: System<NX, NU>>(
     k: usize,
 ) -> Vec<Plan<NX, NU>> {
     let tree = planner.tree();
+    let key = |id: NodeId| tree.node(id).key;
     planner
         .solutions(k)
         .into_iter()
         .map(|s| {
-            let next_children = match s.nodes.get(1) {
-                Some(&n) => tree.children(n).map(|(_, st, u)| Child { state: *st, control: *u }).collect(),
+            let children: Vec<_> = match s.nodes.get(1) {
+                Some(&n) => tree.children(n).collect(),
                 None => Vec::new(),
             };
-            Plan { states: s.states, controls: s.controls, cost: s.cost, next_children }
+            Plan {
+                states: s.states,
+                controls: s.controls,
+                cost: s.cost,
+                next_children: children.iter().map(|(_, st, u)| Child { state: **st, control: **u }).collect(),
+                nodes: s.nodes.iter().map(|&id| key(id)).collect(),
+                next_child_nodes: children.iter().map(|(id, _, _)| key(*id)).collect(),
+            }
         })
         .collect()
 }
@@ -132,6 +127,9 @@ pub struct ReplannerCore<const NX: usize, const NU: usize, S: System<NX, NU>> {
     /// Restart searches begun afresh because the tree was full: each takes its own seed
     /// (a restart resets the iteration count, and with it the random stream).
     fresh_at_cap: u64,
+    /// This process's part of every epoch it publishes (its pid, high bits): a restarted
+    /// replanner's trees are never taken for its predecessor's.
+    epoch_base: u64,
 }
 
 impl<const NX: usize, const NU: usize, S: System<NX, NU>> std::fmt::Debug for ReplannerCore<NX, NU, S> {
@@ -148,6 +146,9 @@ pub struct PlanAnswer {
     pub root: Vector,
     pub iterations: u64,
     pub tree_nodes: u64,
+    /// The tree the entries' node keys belong to, and its root's key.
+    pub epoch: u64,
+    pub root_node: u64,
     pub entries: Vec<PlanEntry>,
     /// The budget and its unit, for the work report.
     pub budget: u64,
@@ -171,7 +172,39 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
             scenario: scenario.clone(),
             has_tree: false,
             fresh_at_cap: 0,
+            epoch_base: u64::from(std::process::id()) << 32,
         }
+    }
+
+    /// The epoch of the current tree as published: this process and the tree's resets.
+    pub fn epoch(&self) -> u64 {
+        self.epoch_base | (self.planner.tree().epoch() & 0xFFFF_FFFF)
+    }
+
+    /// Why a target cannot be answered, if it cannot: a re-root must name a node of the
+    /// current tree by its epoch and key (a stale epoch or an unknown key is refused, like
+    /// any bad message). A replanner without a tree (a restarted process) plans afresh
+    /// from the target's root instead.
+    pub fn refusal(&self, t: &TargetHeader) -> Option<String> {
+        if t.kind != TARGET_REROOT || !self.has_tree {
+            return None;
+        }
+        let epoch = self.epoch();
+        if t.epoch != epoch {
+            return Some(format!("re-root at a node of tree epoch {:#x}; this tree is epoch {epoch:#x}", t.epoch));
+        }
+        let tree = self.planner.tree();
+        let Some(id) = tree.find_key(t.node, TARGET_DEPTH) else {
+            return Some(format!(
+                "re-root at node {}: not within {TARGET_DEPTH} levels below the root of this tree",
+                t.node
+            ));
+        };
+        let root = from_bus::<NX>(&t.root);
+        if t.root.dim as usize != NX || tree.state(id) != &root {
+            return Some(format!("re-root at node {}: the target's root state is not that node's", t.node));
+        }
+        None
     }
 
     /// A new search from `start` to `goal` with `seed`, with no tree yet. The planner is
@@ -213,11 +246,14 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
         let planner = &mut self.planner;
         let mut fresh = 0;
         let reroot_start = monotonic_ns();
-        // A restart from the root it already has (a hold that found nothing yet)
-        // continues that search rather than repeating it.
-        let same_root = self.has_tree && planner.tree().state(planner.tree().root()) == &root;
-        let found = if (t.kind == TARGET_REROOT && self.has_tree) || same_root {
-            find_node(planner.tree(), &root, 3)
+        // A restart from the root it already has (a hold that found nothing yet: the
+        // target names this tree's root) continues that search rather than repeating it.
+        let epoch = self.epoch_base | (planner.tree().epoch() & 0xFFFF_FFFF);
+        let tree = planner.tree();
+        let named = self.has_tree && t.epoch == epoch && t.node != NODE_NONE;
+        let same_root = named && t.kind == TARGET_RESTART && tree.node(tree.root()).key == t.node;
+        let found = if (t.kind == TARGET_REROOT && named) || same_root {
+            tree.find_key(t.node, TARGET_DEPTH).filter(|&id| tree.state(id) == &root)
         } else {
             None
         };
@@ -274,6 +310,8 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
             root: to_bus(&root),
             iterations: done,
             tree_nodes: planner.tree().len() as u64,
+            epoch: self.epoch_base | (planner.tree().epoch() & 0xFFFF_FFFF),
+            root_node: planner.tree().node(planner.tree().root()).key,
             entries,
             budget: budget_n,
             unit,
@@ -337,6 +375,10 @@ impl service::SystemBody for Job {
                     tracing::info!(edges = sent, "final tree sent");
                     continue;
                 }
+                if let Some(why) = core.refusal(&t) {
+                    ctx.refuse("a target", &t.header, &why);
+                    continue;
+                }
                 if realtime && t.deadline_ns > 0 && received >= t.deadline_ns {
                     // A target resent to a restarted replanner after its cycle ended: the
                     // synchroniser has moved on, an answer would only be late.
@@ -358,6 +400,8 @@ impl service::SystemBody for Job {
                         tree_nodes: a.tree_nodes,
                         target_received_ns: received,
                         work_start_ns: start,
+                        epoch: a.epoch,
+                        root_node: a.root_node,
                     },
                     &a.entries,
                 )?;
@@ -513,6 +557,53 @@ mod tests {
             planner_iterations: iterations,
             ..Default::default()
         }
+    }
+
+    /// A re-root target names a node of the current tree by epoch and key: the plan set's
+    /// next state is re-rooted at; a stale epoch, an unknown key, or a root state that is
+    /// not the named node's are refused.
+    struct RerootByNode(Scenario);
+    impl SystemVisitor for RerootByNode {
+        type Output = ();
+        fn visit<const NX: usize, const NU: usize, S: System<NX, NU>>(self, system: &S, scene: &Scene) {
+            let mut core = ReplannerCore::new(system, &self.0);
+            let first = core.answer(&restart_from_start::<NX>(scene, 20_000)).unwrap();
+            let plans = plans::decode::<NX, NU>(first.plans, &first.entries);
+            let next = &plans.first().expect("a plan from the start").nodes;
+            let (root, epoch) = (plans[0].states[1], first.epoch);
+            assert_eq!((first.root_node, next[0]), (0, 0), "a fresh tree's root is key 0");
+            let reroot = TargetHeader {
+                kind: TARGET_REROOT,
+                root: to_bus(&root),
+                planner_iterations: 100,
+                epoch,
+                node: next[1],
+                ..Default::default()
+            };
+            for (bad, why) in [
+                (TargetHeader { epoch: epoch ^ 1, ..reroot }, "epoch"),
+                (TargetHeader { node: u64::MAX - 1, ..reroot }, "not within"),
+                (TargetHeader { root: to_bus(&plans[0].states[0]), ..reroot }, "not that node's"),
+            ] {
+                let refused = core.refusal(&bad).expect("refused");
+                assert!(refused.contains(why), "{refused}");
+            }
+            assert_eq!(core.refusal(&reroot), None);
+            let a = core.answer(&reroot).unwrap();
+            assert_eq!((a.replan, a.epoch, a.root_node), (REPLAN_REROOT, epoch, next[1]), "re-rooted at the node");
+            assert_eq!(core.planner.tree().state(core.planner.tree().root()), &root);
+            // A restart begins a new epoch: the old one's keys name nothing any more.
+            let again = core.answer(&restart_from_start::<NX>(scene, 100)).unwrap();
+            assert_ne!(again.epoch, epoch);
+            assert!(core.refusal(&reroot).is_some_and(|why| why.contains("epoch")));
+        }
+    }
+
+    #[test]
+    fn a_reroot_names_its_node_by_epoch_and_key() {
+        let scenario = test_scenario("car_two_routes.toml");
+        let scene = scenario.scene.clone();
+        scene.visit(RerootByNode(scenario));
     }
 
     /// A test-sized scenario from tests/scenarios/.

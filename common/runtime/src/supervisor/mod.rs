@@ -623,6 +623,7 @@ mod tests {
             cost: 1.0,
             state: Vector::from_slice(&[1.0]),
             control: Vector::default(),
+            node: 0,
         };
         let header =
             PlanSetHeader { header: Header::now(Module::Replanner, 7, 1), plans: 1, ..PlanSetHeader::default() };

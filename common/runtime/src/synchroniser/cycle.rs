@@ -34,11 +34,15 @@ pub struct Cycle<const NX: usize, const NU: usize> {
     pub(super) control: Control<NU>,
     /// The state the control should reach (the hold state for a hold).
     pub(super) expected: State<NX>,
+    /// The tree node of `expected` (key in `Sync::tree`'s epoch), [`NODE_NONE`] if none.
+    pub(super) node: u64,
     /// Index of π* in the plan set the control came from, and why this control.
     pub(super) plan: u32,
     pub(super) source: u32,
     pub(super) fallbacks: u32,
     pub(super) children: Vec<Child<NX, NU>>,
+    /// The tree node of each child.
+    pub(super) child_nodes: Vec<u64>,
     pub(super) expect_replanner: bool,
     pub(super) expect_optimiser: bool,
     /// Realtime: the optimiser was wanted but is down (not waited for; still a fallback).
@@ -148,6 +152,11 @@ pub(super) struct Sync<'a, const NX: usize, const NU: usize, S: System<NX, NU>, 
     /// A one-thread pool that runs on this thread: the candidate evaluation (parallel
     /// code in aura-optimise) never waits for another thread to wake up.
     pub(super) pool: rayon::ThreadPool,
+    /// The replanner's tree as the last plan set named it: its epoch and its root's key.
+    pub(super) tree: (u64, u64),
+    /// The root of the last restart target, while the tree still grows from it (no re-root
+    /// since): a hold at the same state continues that search.
+    pub(super) restart_root: Option<State<NX>>,
 }
 
 impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync<'a, NX, NU, S, P> {
@@ -167,6 +176,8 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
             schedule: None,
             missed: 0,
             laps_done: 0,
+            tree: (0, NODE_NONE),
+            restart_root: None,
             pool: rayon::ThreadPoolBuilder::new()
                 .num_threads(1)
                 .use_current_thread()
@@ -194,14 +205,29 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
         let f = &self.scenario.file;
         let now = monotonic_ns();
         c.start_ns = now;
-        let (kind, root, iterations, budget_s) = match c.kind {
-            // Further offline rounds continue the same search from the start.
+        let (epoch, tree_root) = self.tree;
+        let (kind, root, node, iterations, budget_s) = match c.kind {
+            // Further offline rounds continue the same search from the start (its root).
             Kind::Offline if self.offline_attempts > 0 => {
-                (TARGET_REROOT, c.expected, f.offline.iterations, f.offline.seconds)
+                (TARGET_REROOT, c.expected, tree_root, f.offline.iterations, f.offline.seconds)
             }
-            Kind::Offline => (TARGET_RESTART, c.expected, f.offline.iterations, f.offline.seconds),
-            Kind::Hold => (TARGET_RESTART, self.observed, f.replan.restart_iterations, f.replan.restart_seconds),
-            Kind::Apply => (TARGET_REROOT, c.expected, f.replan.iterations, f.dt * f.replan.fraction),
+            Kind::Offline => (TARGET_RESTART, c.expected, NODE_NONE, f.offline.iterations, f.offline.seconds),
+            Kind::Hold => {
+                // Naming the tree's root asks to continue the search a hold here began.
+                let again = self.restart_root == Some(self.observed);
+                let node = if again { tree_root } else { NODE_NONE };
+                (TARGET_RESTART, self.observed, node, f.replan.restart_iterations, f.replan.restart_seconds)
+            }
+            // A next state that is no tree node (the final approach's landing): plan afresh there.
+            Kind::Apply if c.node == NODE_NONE => {
+                (TARGET_RESTART, c.expected, NODE_NONE, f.replan.iterations, f.dt * f.replan.fraction)
+            }
+            Kind::Apply => (TARGET_REROOT, c.expected, c.node, f.replan.iterations, f.dt * f.replan.fraction),
+        };
+        self.restart_root = match kind {
+            TARGET_RESTART => Some(root),
+            _ if c.kind == Kind::Offline => self.restart_root,
+            _ => None,
         };
         let realtime = self.realtime();
         let interval_s = match c.kind {
@@ -260,10 +286,13 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
             optimiser_steps: if realtime { 0 } else { f.optimise.steps as u64 },
             deadline_ns: if realtime { deadline_after(now, self.wall_ns(budget_s)) } else { 0 },
             goal: to_bus(&self.problem.goal),
+            epoch,
+            node,
         };
         if for_replanner || for_optimiser {
             let sent = self.ports.target(header, &edges)?;
             c.children.truncate(sent);
+            c.child_nodes.truncate(sent);
             c.target = Some((TargetHeader { children: sent as u32, ..header }, edges[..sent].to_vec()));
         }
         // Lockstep waits for a module that is down: the supervisor restarts it (and the
@@ -357,7 +386,8 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
         let loss = scene_loss(&self.problem.system, &self.scenario.scene);
         let _span = tracing::info_span!("cycle", module = "synchroniser", cycle = c.k).entered();
         if c.kind == Kind::Offline {
-            let (_, plans) = c.plans.take().expect("ready");
+            let (h, plans) = c.plans.take().expect("ready");
+            self.tree = (h.epoch, h.root_node);
             self.totals.offline_ns += monotonic_ns().saturating_sub(c.start_ns);
             if self.problem.in_goal(&self.observed) {
                 self.finish(&c, OUTCOME_GOAL, "the start is in the goal region")?;
@@ -402,7 +432,10 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
         self.totals.cost += self.problem.system.distance(&x_prev, &x);
 
         // What to decide from: the fresh plan set, or π* one step on (a late replanner).
-        let fresh = c.plans.take().map(|(_, p)| p);
+        let fresh = c.plans.take().map(|(h, p)| {
+            self.tree = (h.epoch, h.root_node);
+            p
+        });
         let plans: Vec<Plan<NX, NU>> = match fresh {
             Some(p) => p,
             None => {
@@ -472,7 +505,8 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
                     restart_threshold: f.replan.restart_threshold,
                     optimiser: f.strategy != Strategy::ReplanOnly,
                 };
-                decide(&self.problem, &loss, &plans, &c.children, candidates.as_ref(), &x, rules)
+                let children = (&c.children[..], &c.child_nodes[..]);
+                decide(&self.problem, &loss, &plans, children, candidates.as_ref(), &x, rules)
             }),
             // Mppi: never here (aura-mppi runs in the synchroniser's slot instead).
             Strategy::OpenLoop | Strategy::Restart | Strategy::Mppi => match plans.first() {
@@ -507,8 +541,7 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
             Decision::Approach { control, landing } => {
                 tracing::info!(cycle = c.k, "final approach: every plan ends in the goal, the robot is just outside");
                 let dist = self.problem.system.distance(&x, &landing);
-                let approach =
-                    Plan { states: vec![x, landing], controls: vec![control], cost: dist, next_children: vec![] };
+                let approach = Plan::loose(vec![x, landing], vec![control], dist);
                 self.follow(&c, approach, 0, Source::Approach, 0)
             }
             Decision::Restart { reason } => {
@@ -523,7 +556,6 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
                     plan: 0,
                     source: SOURCE_HOLD,
                     fallbacks: FALLBACK_RESTART_PLAN,
-                    children: Vec::new(),
                     ..Self::blank(c.k + 1)
                 }
             }
@@ -553,10 +585,12 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
             due_ns: 0,
             control: Control::<NU>::zeros(),
             expected: State::<NX>::zeros(),
+            node: NODE_NONE,
             plan: 0,
             source: SOURCE_PLANNER,
             fallbacks: 0,
             children: Vec::new(),
+            child_nodes: Vec::new(),
             expect_replanner: false,
             expect_optimiser: false,
             optimiser_down: false,
@@ -582,6 +616,7 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
             kind: Kind::Apply,
             control: plan.controls[0],
             expected: plan.states[1],
+            node: plan.node(1),
             plan: index,
             source: match source {
                 Source::Optimised => SOURCE_OPTIMISED,
@@ -590,17 +625,17 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
                 Source::Planner => SOURCE_PLANNER,
             },
             fallbacks,
-            children: match self.scenario.file.strategy {
-                // No tree to ask: the optimiser steers towards the plan's own next state.
-                Strategy::OptimiseOnly => plan
-                    .states
-                    .get(2)
-                    .map(|&state| vec![Child { state, control: plan.controls[1] }])
-                    .unwrap_or_default(),
-                _ => plan.next_children.clone(),
-            },
             ..Self::blank(c.k + 1)
         };
+        let (children, child_nodes) = match self.scenario.file.strategy {
+            // No tree to ask: the optimiser steers towards the plan's own next state.
+            Strategy::OptimiseOnly => match plan.states.get(2) {
+                Some(&state) => (vec![Child { state, control: plan.controls[1] }], vec![plan.node(2)]),
+                None => (Vec::new(), Vec::new()),
+            },
+            _ => (plan.next_children.clone(), plan.next_child_nodes.clone()),
+        };
+        let next = Cycle { children, child_nodes, ..next };
         self.pi_star = Some(plan);
         next
     }
