@@ -781,7 +781,7 @@ fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> {
             [("dt", f.dt), ("offline.seconds", f.offline.seconds), ("replan.restart_seconds", f.replan.restart_seconds)]
         {
             let wall_s = plant_s * f.time_scale;
-            if !(wall_s <= MAX_SECONDS) {
+            if wall_s.is_nan() || wall_s > MAX_SECONDS {
                 return e(
                     field,
                     format!(
