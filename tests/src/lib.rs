@@ -262,6 +262,31 @@ pub fn alive(pid: u32) -> bool {
     }
 }
 
+/// Polls `done` every 2 ms until it holds or `limit` has passed; whether it held. How a test
+/// waits for another process: on the condition itself, never on a fixed sleep.
+pub fn poll_until(limit: Duration, mut done: impl FnMut() -> bool) -> bool {
+    let until = Instant::now() + limit;
+    loop {
+        if done() {
+            return true;
+        }
+        if Instant::now() >= until {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+/// Whether every thread of process `pid` has stopped (taken a SIGSTOP: state T in /proc).
+/// `kill` returns before the signal is taken, so a test that freezes a process polls this.
+pub fn stopped(pid: u32) -> bool {
+    let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) else { return false };
+    tasks.flatten().all(|t| {
+        std::fs::read_to_string(t.path().join("stat"))
+            .is_ok_and(|stat| stat.rsplit(')').next().unwrap_or("").trim_start().starts_with(['T', 't']))
+    })
+}
+
 /// /dev/shm files with this prefix.
 pub fn shm_files(prefix: &str) -> Vec<PathBuf> {
     let mut out = Vec::new();

@@ -8,7 +8,7 @@ use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
 use std::path::Path;
 use std::process::Command;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// The `aura` tool (for `aura trace --rebuild`), built beside the services.
 fn aura() -> std::path::PathBuf {
@@ -36,31 +36,33 @@ fn a_supervisor_killed_outright_leaves_its_cycles_on_disk_and_the_run_can_be_reb
     let scenario = scenario("car_two_routes.toml", &[("iterations = 300", "iterations = 3000")], &tmp.0);
     let out = tmp.0.join("killed");
     let mut run = Run::start(&scenario, &out);
-    let until = Instant::now() + Duration::from_secs(120);
-    while data_rows(&out) < 3 {
-        assert!(Instant::now() < until, "no 3 cycles on disk: {}", run.stderr());
-        assert!(run.status.is_none());
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    // (A supervisor that ended early ends the wait too.)
+    poll_until(Duration::from_secs(120), || data_rows(&out) >= 3 || !alive(run.pid()));
+    assert!(data_rows(&out) >= 3 && alive(run.pid()), "no 3 cycles on disk mid-run: {}", run.stderr());
     let procs = run.processes();
     assert_eq!(procs.len(), 5, "{procs:?}");
     let prefix = run.prefix().expect("prefix");
     let root = procs[0].3.split("--root ").nth(1).expect("--root").trim().to_string();
-    // Freeze the synchroniser, so the cycles it recorded are known, give the supervisor a
-    // moment to take them, then kill the supervisor outright.
+    assert!(Path::new(&root).exists(), "the group's root, while it runs");
+    // Freeze the synchroniser, so the cycles it recorded are known (it had started cycle
+    // `logged`, so it recorded at least `logged - 1`), wait until the supervisor has written
+    // those, then kill the supervisor outright.
     let sync = run.pid_of("synchroniser").expect("synchroniser");
     kill(Pid::from_raw(sync as i32), Signal::SIGSTOP).unwrap();
-    std::thread::sleep(Duration::from_millis(500));
+    assert!(poll_until(Duration::from_secs(10), || stopped(sync)), "the synchroniser did not stop");
     let logged = last_logged_cycle(&out);
+    assert!(
+        poll_until(Duration::from_secs(10), || data_rows(&out) as u64 + 1 >= logged),
+        "the supervisor never wrote the {} cycles recorded: {} on disk",
+        logged.saturating_sub(1),
+        data_rows(&out)
+    );
     kill(Pid::from_raw(run.pid() as i32), Signal::SIGKILL).unwrap();
     run.wait(Duration::from_secs(10));
     kill(Pid::from_raw(sync as i32), Signal::SIGCONT).unwrap();
     // Every module stops by itself (parent-death signal).
-    let until = Instant::now() + Duration::from_secs(30);
-    while procs.iter().any(|p| alive(p.1)) {
-        assert!(Instant::now() < until, "modules outlived their supervisor: {procs:?}");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let gone = poll_until(Duration::from_secs(30), || procs.iter().all(|p| !alive(p.1)));
+    assert!(gone, "modules outlived their supervisor: {procs:?}");
     assert!(!out.join("summary.json").exists(), "the supervisor never got to write a summary");
 
     // On disk: cycles 1…n, n the cycles the synchroniser recorded (it had started cycle
@@ -84,9 +86,10 @@ fn a_supervisor_killed_outright_leaves_its_cycles_on_disk_and_the_run_can_be_reb
     assert!(summary.contains(&format!("\"cycles\": {n},")), "{summary}");
     assert!(out.join("picture.svg").exists());
 
-    assert!(Path::new(&root).exists(), "the killed group's root is left until the next launch");
     // The same scenario to the end (the next launch): the same seed gives the same first n
-    // rows, byte for byte; and the killed group's files are gone.
+    // rows, byte for byte; and the killed group's files are gone. (Whether they were still
+    // there just before is not asked: any launch of this user's sweeps them, and other
+    // tests launch in parallel.)
     let mut full = Run::start(&scenario, &tmp.0.join("full"));
     assert_eq!(full.wait(Duration::from_secs(120)).code(), Some(0), "{}", full.stderr());
     let complete = full.file("trajectory.csv");
@@ -106,19 +109,13 @@ fn killed_while_cycles_run(base: &str, edits: &[(&str, &str)]) {
     let scenario = scenario(base, edits, &tmp.0);
     let out = tmp.0.join("killed");
     let mut run = Run::start(&scenario, &out);
-    let until = Instant::now() + Duration::from_secs(120);
-    while data_rows(&out) < 3 {
-        assert!(Instant::now() < until, "no 3 cycles on disk: {}", run.stderr());
-        std::thread::sleep(Duration::from_millis(1));
-    }
+    poll_until(Duration::from_secs(120), || data_rows(&out) >= 3 || !alive(run.pid()));
+    assert!(data_rows(&out) >= 3 && alive(run.pid()), "no 3 cycles on disk mid-run: {}", run.stderr());
     kill(Pid::from_raw(run.pid() as i32), Signal::SIGKILL).unwrap();
     run.wait(Duration::from_secs(10));
     let procs = run.processes();
-    let until = Instant::now() + Duration::from_secs(30);
-    while procs.iter().any(|p| alive(p.1)) {
-        assert!(Instant::now() < until, "modules outlived their supervisor: {procs:?}");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let gone = poll_until(Duration::from_secs(30), || procs.iter().all(|p| !alive(p.1)));
+    assert!(gone, "modules outlived their supervisor: {procs:?}");
     // The synchroniser went on until its parent-death signal: it may have recorded a cycle
     // or two the dead supervisor never took, never fewer than were on disk.
     let logged = last_logged_cycle(&out);
