@@ -716,6 +716,16 @@ fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> {
     if f.strategy == Strategy::Mppi && f.laps > 1 {
         return e("laps", format!("{}: strategy mppi drives one leg (its cost has one goal)", f.laps));
     }
+    if matches!(f.strategy, Strategy::OpenLoop | Strategy::OptimiseOnly) && f.laps > 1 {
+        return e(
+            "laps",
+            format!(
+                "{}: strategy {} never replans after the offline plan, and a second leg needs one",
+                f.laps,
+                serde_json::to_string(&f.strategy).unwrap_or_default()
+            ),
+        );
+    }
     match (f.strategy, f.tracking_threshold) {
         (Strategy::Restart, None) => {
             return e(
@@ -992,6 +1002,17 @@ mod tests {
         }
         // Noise of 100 × the car's σ stays inside its workspace.
         assert!(edited(&[("noise_scale", "noise_scale = 100.0")]).is_ok());
+    }
+
+    #[test]
+    fn strategies_that_never_replan_drive_one_leg() {
+        for strategy in ["open-loop", "optimise-only"] {
+            let line = format!("strategy = \"{strategy}\"");
+            assert!(edited(&[("strategy", &line)]).is_ok());
+            let e = edited(&[("strategy", &line), ("laps", "laps = 2")]).unwrap_err();
+            assert_eq!(e.field, "laps", "{e}");
+            assert!(e.reason.contains("never replans"), "{e}");
+        }
     }
 
     #[test]
