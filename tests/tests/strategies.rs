@@ -59,11 +59,40 @@ fn replan_only_replans_every_cycle_without_recovery_controls() {
     let run = launch("replan-only", &[NOISE_FREE, ("planner =", "planner = \"sst\"\nstrategy = \"replan-only\"")]);
     let t = run.file("trajectory.csv");
     let n = trajectory_rows(&t).len() as u64;
-    let recovery = [aura_bus::SOURCE_OPTIMISED, aura_bus::SOURCE_REPAIR];
+    let recovery = [aura_bus::SOURCE_OPTIMISED, aura_bus::SOURCE_REPAIR, aura_bus::SOURCE_APPROACH];
     assert!(trajectory_rows(&t).iter().all(|r| !recovery.contains(&r.source)), "no recovery control");
     let c = run.file("cycles.csv");
     assert_eq!(work_cycles(&c, "replanner"), (0..=n).collect::<Vec<_>>(), "a plan set every cycle");
     assert!(optimiser_idle(&c));
+}
+
+/// Under plant noise, where AURA would approach the goal or repair, the ablation asks for
+/// a restart plan: over several seeds of both systems, every executed control is the
+/// planner's or a hold (seed 4 of the car once executed a final approach as "optimised").
+#[test]
+fn replan_only_under_noise_executes_only_the_planners_controls_and_holds() {
+    let allowed = [aura_bus::SOURCE_PLANNER, aura_bus::SOURCE_HOLD];
+    let mut cycles = 0;
+    for (scene, seeds) in [("car_two_routes.toml", 1..=6), ("di_boxes.toml", 1..=3)] {
+        for seed in seeds {
+            let tmp = Scratch::new(&format!("replan-only-noise-{seed}"));
+            let (seed_line, strategy) = (format!("seed = {seed}"), "planner = \"sst\"\nstrategy = \"replan-only\"");
+            let path = scenario(scene, &[("seed =", &seed_line), ("planner =", strategy)], &tmp.0);
+            let mut run = Run::start(&path, &tmp.0.join("run"));
+            let status = run.wait(Duration::from_secs(180));
+            assert!(matches!(status.code(), Some(0 | 3)), "{scene} seed {seed}: {status} {}", run.stderr());
+            let rows = trajectory_rows(&run.file("trajectory.csv"));
+            let other: Vec<(usize, u32)> = rows
+                .iter()
+                .enumerate()
+                .filter(|(_, r)| !allowed.contains(&r.source))
+                .map(|(k, r)| (k + 1, r.source))
+                .collect();
+            assert!(other.is_empty(), "{scene} seed {seed}: (cycle, source) not the planner's or a hold: {other:?}");
+            cycles += rows.len();
+        }
+    }
+    assert!(cycles > 200, "the runs executed {cycles} cycles");
 }
 
 #[test]
