@@ -1,6 +1,10 @@
 //! Checks of every message that comes from another process, before any of it is used:
-//! dimensions, finite numbers, counts against the scenario's limits. A receiver refuses a
-//! message that fails (counting and logging it with its sender) instead of misreading it.
+//! dimensions, finite numbers, counts against the scenario's limits, and the times a
+//! receiver acts on (a command's deadline and interval end, an actuation's end, a target's
+//! deadline: each 0 for none or within a window of the message's own stamp, see each impl).
+//! A receiver refuses a message that fails (counting and logging it with its sender)
+//! instead of misreading it. The other `*_ns` fields (hop and work stamps, durations) are
+//! telemetry: recorded as sent, never acted on, not checked.
 //!
 //! Order at the receiver: [`Header::check`] (layout version and run id) first, then the
 //! checks here. [`Validate::validate`] / [`ValidateSlice::validate_slice`] check the body
@@ -24,6 +28,7 @@
 //! }
 //! # assert!(ok.is_ok());
 //! ```
+use crate::clock::MAX_SPAN_NS;
 use crate::header::{Header, Module};
 use crate::messages::*;
 use crate::names::{self, ServiceSpec};
@@ -183,6 +188,12 @@ pub const PID_MAX: u32 = 4_194_304;
 /// The longest a control may be held, seconds (scene durations are refused beyond it).
 pub const MAX_DURATION_S: f64 = 1e6;
 
+/// How far a time may precede the stamp of a message whose sender computed it just before
+/// stamping (a command's deadline and interval end: the synchroniser and MPPI take the
+/// clock, build the command, then stamp it). A sender descheduled in between on a loaded
+/// machine stays far inside it; a sender stopped for longer has missed its slot anyway.
+pub const MAX_LAG_NS: u64 = 10_000_000_000;
+
 // ---- the rules, one helper each --------------------------------------------------------
 
 fn cycle(header: &Header, limits: &Limits) -> Result<(), String> {
@@ -256,26 +267,80 @@ fn at_most(field: &str, value: u64, max: u64, what: &str) -> Result<(), String> 
     Ok(())
 }
 
+/// An absolute CLOCK_MONOTONIC time of a message stamped `stamp`: 0 (none), or at most
+/// [`MAX_SPAN_NS`] after the stamp (every deadline the runtime makes is `now + span` with a
+/// span clamped to it) and, with `lag`, at most that long before the stamp.
+fn time(field: &str, t: u64, stamp: u64, lag: Option<u64>) -> Result<(), String> {
+    if t == 0 {
+        return Ok(());
+    }
+    if t > stamp.saturating_add(MAX_SPAN_NS) {
+        return Err(format!(
+            "{field} = {t}: {} ns after header.stamp_ns = {stamp}, more than MAX_SPAN_NS ({MAX_SPAN_NS})",
+            t - stamp
+        ));
+    }
+    match lag {
+        Some(lag) if t < stamp.saturating_sub(lag) => Err(format!(
+            "{field} = {t}: {} ns before header.stamp_ns = {stamp}, more than MAX_LAG_NS ({lag})",
+            stamp - t
+        )),
+        _ => Ok(()),
+    }
+}
+
 const MODES: [(u32, &str); 2] = [(MODE_APPLY, "MODE_APPLY"), (MODE_HOLD, "MODE_HOLD")];
 
 // ---- fixed messages ----------------------------------------------------------------------
 
 impl Validate for Command {
     /// mode apply or hold; control of nu and expected of nx finite numbers; the duration
-    /// positive (zero allowed on a hold).
+    /// positive (zero allowed on a hold). Times, each 0 (none: lockstep) or within
+    /// [stamp − [`MAX_LAG_NS`], stamp + [`MAX_SPAN_NS`]] (the synchroniser and MPPI compute
+    /// them from the clock just before stamping): `next_deadline_ns`, and `end_ns`, which
+    /// only an applied control carries (a hold is answered at once), and only with a
+    /// deadline not before it (the next command is due after this interval ends; realtime
+    /// sets both, lockstep neither).
     fn validate(&self, limits: &Limits) -> Result<(), String> {
         cycle(&self.header, limits)?;
         one_of("mode", self.mode, &MODES)?;
         vector("control", &self.control, limits.nu)?;
         vector("expected", &self.expected, limits.nx)?;
-        duration("duration_s", self.duration_s, self.mode == MODE_HOLD)
+        duration("duration_s", self.duration_s, self.mode == MODE_HOLD)?;
+        self.check_times()
+    }
+}
+
+impl Command {
+    fn check_times(&self) -> Result<(), String> {
+        let stamp = self.header.stamp_ns;
+        time("next_deadline_ns", self.next_deadline_ns, stamp, Some(MAX_LAG_NS))?;
+        time("end_ns", self.end_ns, stamp, Some(MAX_LAG_NS))?;
+        let (end, deadline) = (self.end_ns, self.next_deadline_ns);
+        if end == 0 {
+            return Ok(());
+        }
+        if self.mode != MODE_APPLY {
+            return Err(format!("end_ns = {end} on a hold (mode = {}): a hold is answered at once", self.mode));
+        }
+        if deadline == 0 {
+            return Err(format!("end_ns = {end} without next_deadline_ns: realtime sets both, lockstep neither"));
+        }
+        if end > deadline {
+            return Err(format!(
+                "end_ns = {end}: after next_deadline_ns = {deadline} (the next command is due after this interval ends)"
+            ));
+        }
+        Ok(())
     }
 }
 
 impl Validate for Actuation {
     /// mode apply, hold or safe hold; an applied control has nu finite numbers (a hold's
     /// control is not used: none, or nu finite numbers); the duration as for a command
-    /// (zero allowed on either hold).
+    /// (zero allowed on either hold). `end_ns` 0 (answer at once) or at most
+    /// [`MAX_SPAN_NS`] after the stamp, and 0 on a safe hold (never answered); it may lie
+    /// before the stamp (the executor keeps a late command's schedule: answered at once).
     fn validate(&self, limits: &Limits) -> Result<(), String> {
         cycle(&self.header, limits)?;
         one_of(
@@ -289,7 +354,12 @@ impl Validate for Actuation {
         } else {
             vector("control", &self.control, limits.nu)?;
         }
-        duration("duration_s", self.duration_s, hold)
+        duration("duration_s", self.duration_s, hold)?;
+        time("end_ns", self.end_ns, self.header.stamp_ns, None)?;
+        if self.mode == MODE_SAFE_HOLD && self.end_ns != 0 {
+            return Err(format!("end_ns = {} on a safe hold: it is never answered", self.end_ns));
+        }
+        Ok(())
     }
 }
 
@@ -483,8 +553,12 @@ impl Validate for RunControl {
 impl ValidateSlice<Edge> for TargetHeader {
     /// kind known; `only` every module, the replanner or the optimiser; children within the
     /// records and `max_children`; budgets within the scenario's; root and predicted of nx
-    /// finite numbers, the goal none (the scene's) or nx (a finish target carries none); each child edge a state of nx and
-    /// a control of nu finite numbers.
+    /// finite numbers, the goal none (the scene's) or nx (a finish target carries none);
+    /// each child edge a state of nx and a control of nu finite numbers. `deadline_ns` 0
+    /// (none: lockstep, or a finish) or at most [`MAX_SPAN_NS`] after the stamp (it may lie
+    /// before it: a target sent again to a restarted module keeps its cycle's deadline);
+    /// a target with a deadline carries no iteration or step budget (realtime budgets are
+    /// deadlines, lockstep ones counts), and a finish target no deadline.
     fn validate_slice(&self, records: &[Edge], limits: &Limits) -> Result<(), String> {
         cycle(&self.header, limits)?;
         one_of(
@@ -501,6 +575,7 @@ impl ValidateSlice<Edge> for TargetHeader {
         at_most("children", self.children as u64, records.len() as u64, "the records received")?;
         at_most("planner_iterations", self.planner_iterations, limits.max_iterations, "the largest planner budget")?;
         at_most("optimiser_steps", self.optimiser_steps, limits.max_steps, "optimise.steps")?;
+        self.check_deadline()?;
         if self.kind != TARGET_FINISH {
             vector("root", &self.root, limits.nx)?;
             vector("predicted", &self.predicted, limits.nx)?;
@@ -511,6 +586,27 @@ impl ValidateSlice<Edge> for TargetHeader {
         for (i, e) in records.iter().take(self.children as usize).enumerate() {
             vector(&format!("records[{i}].state"), &e.state, limits.nx)?;
             vector(&format!("records[{i}].control"), &e.control, limits.nu)?;
+        }
+        Ok(())
+    }
+}
+
+impl TargetHeader {
+    fn check_deadline(&self) -> Result<(), String> {
+        let d = self.deadline_ns;
+        time("deadline_ns", d, self.header.stamp_ns, None)?;
+        if d == 0 {
+            return Ok(());
+        }
+        if self.kind == TARGET_FINISH {
+            return Err(format!("deadline_ns = {d} on a finish target: there is nothing to plan"));
+        }
+        if self.planner_iterations != 0 || self.optimiser_steps != 0 {
+            return Err(format!(
+                "deadline_ns = {d} with planner_iterations = {} and optimiser_steps = {}: a realtime budget is a \
+                 deadline, a lockstep one counts (one or the other)",
+                self.planner_iterations, self.optimiser_steps
+            ));
         }
         Ok(())
     }
@@ -728,6 +824,53 @@ mod tests {
         assert_eq!(hold.validate(&limits()), Ok(()));
     }
 
+    /// A fixed stamp, far from the clock's start, so that "before the stamp" is representable.
+    const STAMP: u64 = 1_000 * 1_000_000_000;
+
+    /// A realtime command as the synchroniser sends it: the interval ends at the slot's end,
+    /// the next command is due an interval after that.
+    fn realtime_command() -> Command {
+        let header = Header { stamp_ns: STAMP, ..h(Module::Synchroniser, 3) };
+        Command { header, end_ns: STAMP + 100_000_000, next_deadline_ns: STAMP + 200_000_000, ..command() }
+    }
+
+    #[test]
+    fn command_time_rules() {
+        refuses(
+            realtime_command(),
+            &[
+                ("next_deadline_ns = 18446744073709551615", |c| c.next_deadline_ns = u64::MAX),
+                ("more than MAX_SPAN_NS", |c| c.next_deadline_ns = STAMP + MAX_SPAN_NS + 1),
+                ("next_deadline_ns = 1: 999999999999 ns before header.stamp_ns", |c| c.next_deadline_ns = 1),
+                ("more than MAX_LAG_NS", |c| c.next_deadline_ns = STAMP - MAX_LAG_NS - 1),
+                ("end_ns = 1: 999999999999 ns before", |c| c.end_ns = 1),
+                ("end_ns = 18446744073709551615", |c| c.end_ns = u64::MAX),
+                ("end_ns = 1000300000000: after next_deadline_ns = 1000200000000", |c| c.end_ns += 200_000_000),
+                ("end_ns = 1000100000000 without next_deadline_ns", |c| c.next_deadline_ns = 0),
+                ("end_ns = 1000100000000 on a hold (mode = 1)", |c| {
+                    c.mode = MODE_HOLD;
+                    c.duration_s = 0.0
+                }),
+            ],
+        );
+        let c = realtime_command();
+        // The edges of the window, a deadline alone (a realtime hold), an end at the deadline.
+        let ok = [
+            Command { next_deadline_ns: STAMP + MAX_SPAN_NS, ..c },
+            Command { end_ns: STAMP - MAX_LAG_NS, next_deadline_ns: STAMP - MAX_LAG_NS, ..c },
+            Command { mode: MODE_HOLD, duration_s: 0.0, end_ns: 0, ..c },
+            Command { end_ns: c.next_deadline_ns, ..c },
+        ];
+        for c in ok {
+            assert_eq!(c.validate(&limits()), Ok(()), "{c:?}");
+        }
+        // A stamp near the clock's ends saturates instead of wrapping.
+        let early = Command { header: Header { stamp_ns: 5, ..c.header }, end_ns: 1, next_deadline_ns: 2, ..c };
+        assert_eq!(early.validate(&limits()), Ok(()));
+        let late = Command { header: Header { stamp_ns: u64::MAX, ..c.header }, end_ns: 0, ..c };
+        assert!(late.validate(&limits()).unwrap_err().contains("next_deadline_ns = 1000200000000"));
+    }
+
     #[test]
     fn actuation_rules() {
         let good = Actuation {
@@ -756,6 +899,29 @@ mod tests {
         assert!(Actuation { mode: 3, ..hold }.validate(&limits()).unwrap_err().contains("mode = 3"));
         let bad_hold = Actuation { control: nan_at(u(), 1), ..hold };
         assert!(bad_hold.validate(&limits()).unwrap_err().contains("control: component 1 is NaN"));
+    }
+
+    #[test]
+    fn actuation_time_rules() {
+        let header = Header { stamp_ns: STAMP, ..h(Module::Executor, 3) };
+        let good =
+            Actuation { header, mode: MODE_APPLY, _pad: 0, control: u(), duration_s: 1.0, end_ns: STAMP + 100_000_000 };
+        refuses(
+            good,
+            &[
+                ("end_ns = 18446744073709551615", |a| a.end_ns = u64::MAX),
+                ("more than MAX_SPAN_NS", |a| a.end_ns = STAMP + MAX_SPAN_NS + 1),
+                ("end_ns = 7 on a safe hold", |a| {
+                    a.mode = MODE_SAFE_HOLD;
+                    a.end_ns = 7
+                }),
+            ],
+        );
+        // A late command's slot ended before the executor stamped the actuation: answered
+        // at once. A hold from a realtime command ends when it was received.
+        for ok in [Actuation { end_ns: 1, ..good }, Actuation { mode: MODE_HOLD, duration_s: 0.0, ..good }] {
+            assert_eq!(ok.validate(&limits()), Ok(()), "{ok:?}");
+        }
     }
 
     #[test]
@@ -1034,6 +1200,35 @@ mod tests {
         assert_eq!(t.validate_slice(&r, &limits()), Ok(()));
         let again = TargetHeader { only: Module::Optimiser as u32, ..t };
         assert_eq!(again.validate_slice(&r, &limits()), Ok(()));
+    }
+
+    /// A realtime target: the budget is the deadline, no counts.
+    fn realtime_target() -> (TargetHeader, Vec<Edge>) {
+        let (t, r) = target();
+        let header = Header { stamp_ns: STAMP, ..t.header };
+        (TargetHeader { header, planner_iterations: 0, optimiser_steps: 0, deadline_ns: STAMP + 80_000_000, ..t }, r)
+    }
+
+    #[test]
+    fn target_time_rules() {
+        refuses_slice(
+            realtime_target(),
+            &[
+                ("deadline_ns = 18446744073709551615", |t, _| t.deadline_ns = u64::MAX),
+                ("more than MAX_SPAN_NS", |t, _| t.deadline_ns = STAMP + MAX_SPAN_NS + 1),
+                ("deadline_ns = 1000080000000 with planner_iterations = 300", |t, _| t.planner_iterations = 300),
+                ("and optimiser_steps = 25", |t, _| t.optimiser_steps = 25),
+                ("deadline_ns = 1000080000000 on a finish target", |t, r| {
+                    t.kind = TARGET_FINISH;
+                    r.clear();
+                    t.children = 0
+                }),
+            ],
+        );
+        // A target sent again after its cycle's deadline keeps that deadline.
+        let (t, r) = realtime_target();
+        let resent = TargetHeader { only: Module::Replanner as u32, deadline_ns: 1, ..t };
+        assert_eq!(resent.validate_slice(&r, &limits()), Ok(()));
     }
 
     fn entry(plan: u32, role: u32, control: Vector) -> PlanEntry {

@@ -93,6 +93,13 @@ impl service::SystemBody for Job {
                 }
                 let _span = tracing::info_span!("cycle", module = "executor", cycle = c.header.cycle).entered();
                 ctx.report_hop(c.header.cycle, HOP_COMMAND, c.header.stamp_ns, received);
+                if c.header.cycle < cycle {
+                    // The synchroniser's cycles only go up: this one is stale (or forged), and
+                    // actuating it would take the plant's answer away from the cycle in flight.
+                    let why = format!("a command for cycle {} after cycle {cycle}", c.header.cycle);
+                    ctx.refuse("a command", &c.header, &why);
+                    continue;
+                }
                 if let Some(why) = &fault {
                     tracing::warn!(cycle = c.header.cycle, "not actuated: the plant is stopped ({why})");
                     continue;

@@ -109,13 +109,26 @@ pub fn run(ctx: Ctx) -> Result<Exit> {
 
 struct Job;
 
-/// Budget of one planning call: iterations in lockstep, the target's deadline in realtime.
+/// Budget of one planning call: iterations in lockstep, the target's deadline in realtime,
+/// but never further away than [`longest_budget_ns`].
 fn budget(scenario: &Scenario, iterations: u64, deadline_ns: u64, seconds: f64) -> Budget {
     match scenario.file.clock {
         ClockMode::Lockstep => Budget::iterations(iterations.max(1)),
-        ClockMode::Realtime if deadline_ns > 0 => Budget::until(instant_of(deadline_ns)),
+        ClockMode::Realtime if deadline_ns > 0 => {
+            let latest = deadline_after(monotonic_ns(), longest_budget_ns(scenario));
+            Budget::until(instant_of(deadline_ns.min(latest)))
+        }
         ClockMode::Realtime => Budget::seconds(seconds * scenario.file.time_scale),
     }
+}
+
+/// The longest wall time the synchroniser ever gives a realtime target (the offline plan, a
+/// restart plan, one cycle's share). Its deadlines are `now + budget`, so capping at this
+/// from receipt never shortens one; a deadline further ahead (the validators allow up to
+/// `MAX_SPAN_NS`) would take the replanner out of the run until its tree is full.
+fn longest_budget_ns(scenario: &Scenario) -> u64 {
+    let f = &scenario.file;
+    scaled_ns(f.offline.seconds.max(f.replan.restart_seconds).max(f.dt * f.replan.fraction), f.time_scale)
 }
 
 /// The replanner's work without any bus: one target in, one plan set out.
@@ -597,6 +610,22 @@ mod tests {
             assert_ne!(again.epoch, epoch);
             assert!(core.refusal(&reroot).is_some_and(|why| why.contains("epoch")));
         }
+    }
+
+    /// A realtime deadline beyond the scenario's longest budget is planned to that budget
+    /// only; a nearer one is kept.
+    #[test]
+    fn a_far_deadline_is_planned_to_the_longest_budget_only() {
+        let mut scenario = test_scenario("car_two_routes.toml");
+        scenario.file.clock = ClockMode::Realtime;
+        let longest = Duration::from_nanos(longest_budget_ns(&scenario));
+        assert_eq!(longest, Duration::from_secs_f64(scenario.file.offline.seconds * scenario.file.time_scale));
+        let far = budget(&scenario, 0, monotonic_ns() + (MAX_SPAN_NS >> 1), 0.0).deadline.expect("a deadline");
+        assert!(far <= Instant::now() + longest, "capped");
+        let near_ns = monotonic_ns() + 1_000_000;
+        let near = budget(&scenario, 0, near_ns, 0.0).deadline.expect("a deadline");
+        let (lo, hi) = (instant_of(near_ns) - Duration::from_millis(5), instant_of(near_ns) + Duration::from_millis(5));
+        assert!((lo..=hi).contains(&near), "kept");
     }
 
     #[test]
