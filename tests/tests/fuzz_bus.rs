@@ -491,3 +491,32 @@ fn accepted_but_wrong_messages_crash_nothing_and_hang_nothing() {
         check(failures, set);
     }
 }
+
+/// Lockstep waits for every cycle's plan set: a forged plan set naming nodes the tree does
+/// not have makes the synchroniser's next target name them, the replanner refuses that
+/// target, and answers it with an empty plan set, so that the synchroniser asks for a
+/// restart plan and the run goes on to the goal instead of standing still.
+#[test]
+fn a_refused_reroot_does_not_stall_a_lockstep_group() {
+    let tmp = Scratch::new("fuzz-lockstep-refusal");
+    let path = scenario("car_two_routes.toml", &[("seed =", "seed = 2")], &tmp.0);
+    let mut run = Run::start(&path, &tmp.0.join("run"));
+    run.wait_for_log("synchroniser", "every module is up", Duration::from_secs(60));
+    let args = ["--count", "0", "--seed", "3", "--pace-us", "200", "--adversarial", "200"];
+    let fuzzed = fuzz(
+        &run,
+        &tmp.0,
+        "refusal",
+        &[&args[..], &["--class", "node keys the tree does not have"]].concat(),
+        Duration::from_secs(60),
+    );
+    println!("{}", fuzzed.report);
+    let status = ended(&mut run, Duration::from_secs(60));
+    let replanner = log(&run, "replanner");
+    assert!(replanner.contains("refused a target"), "the forgery never reached a target: {}", tail(&replanner, 5));
+    match status {
+        None => panic!("the lockstep run stood still after the refusal: {}", tail(&log(&run, "synchroniser"), 5)),
+        Some(s) => assert_eq!(s.code(), Some(0), "{}", ending(&run, &s)),
+    }
+    assert!(crashes(&run).is_empty(), "{:?}", crashes(&run));
+}

@@ -116,13 +116,14 @@ impl SystemVisitor for Job<'_> {
                 if t.kind == TARGET_FINISH {
                     continue;
                 }
-                if let Some(why) = replanner.refusal(&t) {
-                    return Err(crate::error::other(format!(
-                        "the replanner refused the target of cycle {}: {why}",
-                        t.header.cycle
-                    )));
-                }
-                let a = replanner.answer(&t)?;
+                // As the replanner process in lockstep: a refused target is answered empty.
+                let a = match replanner.refusal(&t) {
+                    Some(why) => {
+                        tracing::warn!(cycle = t.header.cycle, "refused a target: {why}");
+                        replanner.empty_answer(&t)
+                    }
+                    None => replanner.answer(&t)?,
+                };
                 let h = PlanSetHeader {
                     header: Header::now(Module::Replanner, 0, t.header.cycle),
                     plans: a.plans,

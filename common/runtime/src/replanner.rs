@@ -228,6 +228,26 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
         self.has_tree = false;
     }
 
+    /// The answer to a refused target: no plans, the tree as it is.
+    pub fn empty_answer(&self, t: &TargetHeader) -> PlanAnswer {
+        let tree = self.planner.tree();
+        PlanAnswer {
+            plans: 0,
+            fresh: 0,
+            root: t.root,
+            iterations: 0,
+            tree_nodes: tree.len() as u64,
+            epoch: self.epoch(),
+            root_node: tree.node(tree.root()).key,
+            entries: Vec::new(),
+            budget: 0,
+            unit: UNIT_ITERATIONS,
+            replan: REPLAN_NONE,
+            reroot_ns: 0,
+            search_ns: 0,
+        }
+    }
+
     /// Re-roots (or restarts), plans for the target's budget and returns the plan set.
     pub fn answer(&mut self, t: &TargetHeader) -> Result<PlanAnswer> {
         self.answer_cancellable(t, &AtomicBool::new(false))
@@ -390,6 +410,13 @@ impl service::SystemBody for Job {
                 }
                 if let Some(why) = core.refusal(&t) {
                     ctx.refuse("a target", &t.header, &why);
+                    // Lockstep waits for this cycle's plan set: an empty one makes the
+                    // synchroniser ask for a restart plan instead of standing still. Realtime
+                    // does not wait: silence is the late replanner's fallback (π* followed on).
+                    if !realtime {
+                        let a = core.empty_answer(&t);
+                        out.send(plan_set_header(ctx.bus.header(cycle), &a, received, received), &a.entries)?;
+                    }
                     continue;
                 }
                 if realtime && t.deadline_ns > 0 && received >= t.deadline_ns {
@@ -403,21 +430,7 @@ impl service::SystemBody for Job {
                     Ok(a) => a?,
                     Err(exit) => return Ok(Step::exit(exit)),
                 };
-                out.send(
-                    PlanSetHeader {
-                        header: ctx.bus.header(cycle),
-                        plans: a.plans,
-                        fresh: a.fresh,
-                        root: a.root,
-                        iterations: a.iterations,
-                        tree_nodes: a.tree_nodes,
-                        target_received_ns: received,
-                        work_start_ns: start,
-                        epoch: a.epoch,
-                        root_node: a.root_node,
-                    },
-                    &a.entries,
-                )?;
+                out.send(plan_set_header(ctx.bus.header(cycle), &a, received, start), &a.entries)?;
                 ctx.report(Report {
                     header: ctx.bus.header(cycle),
                     unit: a.unit,
@@ -453,6 +466,22 @@ impl service::SystemBody for Job {
         // ports, which own files of the bus, are dropped as usual.)
         std::mem::forget(core);
         exit
+    }
+}
+
+/// The header of the plan set `a` answers with.
+fn plan_set_header(header: Header, a: &PlanAnswer, received: u64, start: u64) -> PlanSetHeader {
+    PlanSetHeader {
+        header,
+        plans: a.plans,
+        fresh: a.fresh,
+        root: a.root,
+        iterations: a.iterations,
+        tree_nodes: a.tree_nodes,
+        target_received_ns: received,
+        work_start_ns: start,
+        epoch: a.epoch,
+        root_node: a.root_node,
     }
 }
 
