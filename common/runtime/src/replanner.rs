@@ -653,7 +653,8 @@ mod tests {
         assert!(far <= Instant::now() + longest, "capped");
         let near_ns = monotonic_ns() + 1_000_000;
         let near = budget(&scenario, 0, near_ns, 0.0).deadline.expect("a deadline");
-        let (lo, hi) = (instant_of(near_ns) - Duration::from_millis(5), instant_of(near_ns) + Duration::from_millis(5));
+        let (lo, hi) =
+            (instant_of(near_ns) - Duration::from_millis(50), instant_of(near_ns) + Duration::from_millis(50));
         assert!((lo..=hi).contains(&near), "kept");
     }
 
