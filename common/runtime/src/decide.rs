@@ -302,25 +302,46 @@ mod tests {
         ));
     }
 
-    #[test]
-    fn an_optimised_candidate_that_lands_closer_is_chosen() {
+    /// The robot observed slower than planned, one candidate towards the plan's next state
+    /// (tree node 1) given as the child of tree node `child_node`: the decision under
+    /// `rules`, the plan's own control and the candidate's.
+    fn with_one_candidate(rules: Rules, child_node: u64) -> (Decision<6, 3>, Control<3>, Control<3>) {
         let p = problem();
         let plans = vec![straight(&p, 0.1, 2)];
-        let next = plans[0].states[1];
-        // Observed slower than planned: the nominal control now falls short in position
-        // and velocity; a = 0.124 minimises the squared end error from there.
+        // The nominal control now falls short in position and velocity; a = 0.124
+        // minimises the squared end error from there.
         let mut observed = p.start;
         observed[3] -= 0.02;
         let u = Control::<3>::new(0.124, 0.0, 0.0);
-        let children = vec![Child { state: next, control: plans[0].controls[0] }];
+        let children = vec![Child { state: plans[0].states[1], control: plans[0].controls[0] }];
         let cands =
             Candidates { children: 1, samples: vec![observed], controls: vec![u], errors: vec![0.0], iterations: 1 };
-        match decide(&p, &SquaredEuclidean, &plans, (&children, &[1]), Some(&cands), &observed, RULES) {
-            Decision::Follow { control, source, .. } => {
-                assert_eq!(source, Source::Optimised);
-                assert_eq!(control, u);
-            }
-            other => panic!("expected to follow, got {other:?}"),
+        let d = decide(&p, &SquaredEuclidean, &plans, (&children, &[child_node]), Some(&cands), &observed, rules);
+        (d, plans[0].controls[0], u)
+    }
+
+    #[test]
+    fn an_optimised_candidate_that_lands_closer_is_chosen() {
+        match with_one_candidate(RULES, 1) {
+            (Decision::Follow { control, source: Source::Optimised, .. }, _, u) => assert_eq!(control, u),
+            other => panic!("expected the optimised candidate, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn candidates_are_matched_to_the_next_state_by_tree_node_not_by_state() {
+        // The same state, another node: not π*'s next state, so its candidates are not used.
+        match with_one_candidate(RULES, 2) {
+            (Decision::Follow { control, source: Source::Planner, .. }, planned, _) => assert_eq!(control, planned),
+            other => panic!("expected the planner's control, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn without_the_optimiser_its_candidates_are_never_executed() {
+        match with_one_candidate(Rules { optimiser: false, ..RULES }, 1) {
+            (Decision::Follow { control, source: Source::Planner, .. }, planned, _) => assert_eq!(control, planned),
+            other => panic!("expected the planner's control, got {other:?}"),
         }
     }
 
@@ -347,38 +368,9 @@ mod tests {
     }
 
     #[test]
-    fn without_the_optimiser_its_candidates_are_never_executed() {
-        let p = problem();
-        let plans = vec![straight(&p, 0.1, 2)];
-        let next = plans[0].states[1];
-        let mut observed = p.start;
-        observed[3] -= 0.02;
-        let children = vec![Child { state: next, control: plans[0].controls[0] }];
-        let u = Control::<3>::new(0.124, 0.0, 0.0);
-        let cands =
-            Candidates { children: 1, samples: vec![observed], controls: vec![u], errors: vec![0.0], iterations: 1 };
-        let off = Rules { optimiser: false, ..RULES };
-        match decide(&p, &SquaredEuclidean, &plans, (&children, &[1]), Some(&cands), &observed, off) {
-            Decision::Follow { control, source, .. } => {
-                assert_eq!(source, Source::Planner);
-                assert_eq!(control, plans[0].controls[0]);
-            }
-            other => panic!("expected the planner's control, got {other:?}"),
-        }
-    }
-
-    #[test]
     fn a_plan_rooted_in_the_goal_is_finished_and_the_robot_outside_approaches_the_goal() {
         let p = problem();
-        // A plan that starts just inside the goal region and stays there.
-        let mut plan = straight(&p, 0.0, 2);
-        for s in &mut plan.states {
-            s[0] = p.goal[0] - 0.15;
-        }
-        // 0.2 + 0.1 (velocity) from the goal, moving towards it: braking lands inside.
-        let mut outside = plan.states[0];
-        outside[0] = p.goal[0] - 0.2;
-        outside[3] = 0.1;
+        let (plan, outside) = finished_plan_and_outside(&p);
         match decide(&p, &SquaredEuclidean, std::slice::from_ref(&plan), NO_CHILDREN, None, &outside, RULES) {
             Decision::Approach { control, landing } => {
                 assert!(p.in_goal(&landing), "{landing:?}");
