@@ -318,7 +318,7 @@ impl Drop for Run {
             }
         }
         // What a supervisor that was killed outright could not remove.
-        if let Some(root) = self.child_arg("--root").filter(|r| r.starts_with("/tmp/aura-iox-")) {
+        if let Some(root) = self.child_arg("--root").filter(|r| r.contains("/aura-iox-")) {
             let _ = std::fs::remove_dir_all(root);
         }
     }

@@ -69,28 +69,52 @@ pub fn processes_of_run(run_id: &str) -> Vec<u32> {
 }
 
 /// Kills the leftovers of every group of this user whose supervisor has died and removes
-/// its files; returns the group roots removed.
+/// its files; returns the group roots removed. Only this user's verified directory of group
+/// roots is looked in ([`aura_bus::group::users_dir`]); nothing when it is not safe.
 pub fn sweep_dead_groups() -> Vec<PathBuf> {
-    sweep_in(Path::new("/tmp"))
+    match aura_bus::group::users_dir() {
+        Ok(dir) => sweep_in(&dir),
+        Err(e) => {
+            tracing::warn!("no sweep of dead groups: {e}");
+            Vec::new()
+        }
+    }
 }
 
-fn sweep_in(tmp: &Path) -> Vec<PathBuf> {
-    let Ok(me) = std::fs::metadata("/proc/self").map(|m| m.uid()) else { return Vec::new() };
-    let Ok(entries) = std::fs::read_dir(tmp) else { return Vec::new() };
+/// The longest marker read: a pid and a start time.
+const MARKER_BYTES: u64 = 64;
+
+/// The marker in `root`, if it is a regular file (opened without following a link and
+/// without blocking on a FIFO), read up to [`MARKER_BYTES`].
+fn read_marker(root: &Path) -> Option<String> {
+    use std::io::Read;
+    use std::os::unix::fs::OpenOptionsExt;
+    let f = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
+        .open(root.join(MARKER))
+        .ok()?;
+    if !f.metadata().ok()?.is_file() {
+        return None;
+    }
+    let mut text = String::new();
+    f.take(MARKER_BYTES).read_to_string(&mut text).ok()?;
+    Some(text)
+}
+
+fn sweep_in(dir: &Path) -> Vec<PathBuf> {
     let mut removed = Vec::new();
-    for e in entries.flatten() {
-        let name = e.file_name().to_string_lossy().to_string();
-        let Some(id) = name.strip_prefix("aura-iox-") else { continue };
-        let root = e.path();
-        let Some(mut group) = Group::from_root(&root) else { continue };
-        if e.metadata().map(|m| m.uid()).ok() != Some(me) {
+    for (mut group, _) in Group::roots_in(dir) {
+        let root: PathBuf = group.root.components().collect();
+        let Some(id) = root.file_name().and_then(|n| n.to_str()).and_then(|n| n.strip_prefix("aura-iox-")) else {
             continue;
-        }
-        let Ok(marker) = std::fs::read_to_string(root.join(MARKER)) else { continue };
+        };
+        let id = id.to_string();
+        let Some(marker) = read_marker(&root) else { continue };
         if supervisor_alive(&marker) {
             continue;
         }
-        let pids = processes_of_run(id);
+        let pids = processes_of_run(&id);
         for &p in &pids {
             tracing::warn!(pid = p, group = id, "a process of a group whose supervisor died: SIGKILL");
             let _ = kill(Pid::from_raw(p as i32), Signal::SIGKILL);
@@ -158,5 +182,31 @@ mod tests {
         let removed = sweep_in(&tmp);
         assert_eq!(removed, vec![dead.clone()]);
         let _ = std::fs::remove_dir_all(&tmp);
+    }
+
+    /// A link of this user's where a group root should be, to a directory holding a marker
+    /// of a dead supervisor, and a root whose marker is a FIFO: the sweep deletes nothing
+    /// outside the group roots and does not hang.
+    #[test]
+    fn a_planted_link_and_a_fifo_marker_are_left_alone() {
+        use std::os::unix::fs::DirBuilderExt;
+        let scratch = |tag: &str| {
+            let d = std::env::temp_dir().join(format!("aura-sweep-{tag}-{}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&d);
+            std::fs::DirBuilder::new().mode(0o700).create(&d).unwrap();
+            d
+        };
+        let (dir, victim) = (scratch("planted"), scratch("victim"));
+        std::fs::write(victim.join(MARKER), "4194304999 1\n").unwrap();
+        std::fs::write(victim.join("precious"), "keep me").unwrap();
+        std::os::unix::fs::symlink(&victim, dir.join("aura-iox-00000000000000e1")).unwrap();
+        let fifo = dir.join("aura-iox-00000000000000f1");
+        std::fs::DirBuilder::new().mode(0o700).create(&fifo).unwrap();
+        nix::unistd::mkfifo(&fifo.join(MARKER), nix::sys::stat::Mode::S_IRWXU).unwrap();
+        assert_eq!(sweep_in(&dir), Vec::<PathBuf>::new());
+        assert_eq!(std::fs::read_to_string(victim.join("precious")).unwrap(), "keep me");
+        assert!(victim.join(MARKER).exists() && fifo.exists());
+        let _ = std::fs::remove_dir_all(&dir);
+        let _ = std::fs::remove_dir_all(&victim);
     }
 }
