@@ -264,7 +264,7 @@ pub fn main_of(module: Module, body: fn(Ctx) -> Result<Exit>) -> std::process::E
     }
     let supervisor = std::env::var(SUPERVISOR_PID_ENV).ok().and_then(|p| p.parse::<i32>().ok());
     if supervisor.is_some_and(|p| p != nix::unistd::getppid().as_raw()) {
-        eprintln!("aura-{}: no supervisor (parent exited)", module.name());
+        crate::telemetry::say(format_args!("aura-{}: no supervisor (parent exited)", module.name()));
         return std::process::ExitCode::FAILURE;
     }
     if matches!(module, Module::Replanner | Module::Optimiser) {
@@ -287,7 +287,7 @@ pub fn main_of(module: Module, body: fn(Ctx) -> Result<Exit>) -> std::process::E
         }
         Err(e) => {
             tracing::error!(module = module.name(), "{e}");
-            eprintln!("aura-{}: error: {e}", module.name());
+            crate::telemetry::say(format_args!("aura-{}: error: {e}", module.name()));
             std::process::ExitCode::FAILURE
         }
     }

@@ -21,7 +21,7 @@ fn main() -> ExitCode {
             "--out" => match args.next() {
                 Some(o) => out = Some(PathBuf::from(o)),
                 None => {
-                    eprintln!("error: --out needs a directory\n{USAGE}");
+                    aura_runtime::telemetry::say(format_args!("error: --out needs a directory\n{USAGE}"));
                     return ExitCode::from(2);
                 }
             },
@@ -29,54 +29,54 @@ fn main() -> ExitCode {
             "--rebuild" => match args.next() {
                 Some(d) => rebuild = Some(PathBuf::from(d)),
                 None => {
-                    eprintln!("error: --rebuild needs a run directory\n{USAGE}");
+                    aura_runtime::telemetry::say(format_args!("error: --rebuild needs a run directory\n{USAGE}"));
                     return ExitCode::from(2);
                 }
             },
             "-h" | "--help" => {
-                println!("{USAGE}");
+                aura_runtime::telemetry::answer(format_args!("{USAGE}"));
                 return ExitCode::SUCCESS;
             }
             _ if scenario.is_none() && !a.starts_with('-') => scenario = Some(PathBuf::from(a)),
             _ => {
-                eprintln!("error: unexpected argument `{a}`\n{USAGE}");
+                aura_runtime::telemetry::say(format_args!("error: unexpected argument `{a}`\n{USAGE}"));
                 return ExitCode::from(2);
             }
         }
     }
     if let Some(dir) = rebuild {
         if scenario.is_some() || out.is_some() || replace {
-            eprintln!("error: --rebuild takes only a run directory\n{USAGE}");
+            aura_runtime::telemetry::say(format_args!("error: --rebuild takes only a run directory\n{USAGE}"));
             return ExitCode::from(2);
         }
         return match aura_runtime::supervisor::rebuild::rebuild(&dir) {
             Ok(r) => {
-                eprintln!(
+                aura_runtime::telemetry::say(format_args!(
                     "aura: rebuilt {}: {} cycles on disk{}, cost {:.3}, goal {}",
                     dir.display(),
                     r.cycles,
                     if r.contiguous { " (1 to the last, none missing)" } else { " (with gaps)" },
                     r.cost,
                     if r.reached_goal { "reached" } else { "not reached" }
-                );
+                ));
                 ExitCode::SUCCESS
             }
             Err(e) => {
-                eprintln!("error: cannot rebuild: {e}");
+                aura_runtime::telemetry::say(format_args!("error: cannot rebuild: {e}"));
                 ExitCode::FAILURE
             }
         };
     }
     let Some(scenario) = scenario else {
-        eprintln!("{USAGE}");
+        aura_runtime::telemetry::say(format_args!("{USAGE}"));
         return ExitCode::from(2);
     };
     let outcome = aura_runtime::supervisor::launch_with(&scenario, out.as_deref(), replace);
     let code = outcome.exit_code();
     if code == 0 {
-        eprintln!("aura: {}", outcome.describe());
+        aura_runtime::telemetry::say(format_args!("aura: {}", outcome.describe()));
     } else {
-        eprintln!("error: {}", outcome.describe());
+        aura_runtime::telemetry::say(format_args!("error: {}", outcome.describe()));
     }
     ExitCode::from(code)
 }

@@ -435,7 +435,7 @@ impl Supervisor<'_> {
             .map_err(|e| e.to_string())
             .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).map_err(|e| e.to_string()))
         {
-            eprintln!("aura: {}; {}", outputs::plain_summary(&v), self.dir.display());
+            crate::telemetry::say(format_args!("aura: {}; {}", outputs::plain_summary(&v), self.dir.display()));
         }
         Ok(outcome)
     }
