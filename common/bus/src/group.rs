@@ -103,7 +103,7 @@ impl Group {
 
     /// The root without its trailing slash: the directory entry itself, so that nothing
     /// resolves through it if it were a link.
-    fn root_entry(&self) -> PathBuf {
+    pub fn root_entry(&self) -> PathBuf {
         self.root.components().collect()
     }
 
@@ -327,13 +327,13 @@ mod tests {
         let victim = scratch("victim");
         std::fs::write(victim.join("precious"), "keep me").unwrap();
         let group = Group::for_run_in(&dir, 0xe1);
-        symlink(&victim, group.root.components().collect::<PathBuf>()).unwrap();
+        symlink(&victim, group.root_entry()).unwrap();
         assert!(group.create_root().unwrap_err().to_string().contains("symbolic link"), "not used");
         assert!(Group::roots_in(&dir).is_empty(), "not a root");
         group.remove_leftovers();
         Group::sweep_stale_in(&dir, std::time::Duration::ZERO);
         assert_eq!(std::fs::read_to_string(victim.join("precious")).unwrap(), "keep me", "not followed");
-        assert!(std::fs::symlink_metadata(group.root.components().collect::<PathBuf>()).is_ok(), "left alone");
+        assert!(std::fs::symlink_metadata(group.root_entry()).is_ok(), "left alone");
         let _ = std::fs::remove_dir_all(&dir);
         let _ = std::fs::remove_dir_all(&victim);
     }
@@ -347,7 +347,7 @@ mod tests {
         let theirs = Group::for_run_in(&dir, 0xb1);
         theirs.create_root().unwrap();
         if root_user() {
-            lchown(theirs.root.components().collect::<PathBuf>(), Some(65534), Some(65534)).unwrap();
+            lchown(theirs.root_entry(), Some(65534), Some(65534)).unwrap();
         }
         let swept = Group::sweep_stale_in(&dir, std::time::Duration::ZERO);
         assert!(swept.contains(&mine), "{swept:?}");

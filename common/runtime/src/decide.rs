@@ -104,14 +104,14 @@ pub struct Rules {
 
 /// Paper Alg. 1, synchronisation: decides from the observed state.
 ///
-/// `children` are the children the optimiser was given this cycle (the order of its
-/// candidate batch) with their tree nodes; `candidates` is its batch if it came in time.
-/// A plan's next state takes the candidates of the child that is the same tree node.
+/// `child_nodes` are the tree nodes of the children the optimiser was given this cycle (the
+/// order of its candidate batch); `candidates` is its batch if it came in time. A plan's
+/// next state takes the candidates of the child that is the same tree node.
 pub fn decide<const NX: usize, const NU: usize, S, L>(
     problem: &Problem<NX, NU, S>,
     loss: &L,
     plans: &[Plan<NX, NU>],
-    children: (&[Child<NX, NU>], &[u64]),
+    child_nodes: &[u64],
     candidates: Option<&Candidates<NX, NU>>,
     observed: &State<NX>,
     rules: Rules,
@@ -186,7 +186,6 @@ where
             reason: format!("the planner's control collides from the observed state ({reason}){unrepaired}"),
         }
     };
-    let (_, child_nodes) = children;
     let child = child_nodes.iter().position(|&n| n != NODE_NONE && n == plan.node(1));
     match (candidates.filter(|_| rules.optimiser), child) {
         (Some(c), Some(j)) if j < c.children => {
@@ -213,7 +212,7 @@ mod tests {
     use aura_optimise::SquaredEuclidean;
 
     const RULES: Rules = Rules { restart_threshold: 0.5, optimiser: true };
-    const NO_CHILDREN: (&[Child<6, 3>], &[u64]) = (&[], &[]);
+    const NO_CHILDREN: &[u64] = &[];
 
     fn problem() -> Problem<6, 3, DoubleIntegrator> {
         let system = DoubleIntegrator {
@@ -313,10 +312,9 @@ mod tests {
         let mut observed = p.start;
         observed[3] -= 0.02;
         let u = Control::<3>::new(0.124, 0.0, 0.0);
-        let children = vec![Child { state: plans[0].states[1], control: plans[0].controls[0] }];
         let cands =
             Candidates { children: 1, samples: vec![observed], controls: vec![u], errors: vec![0.0], iterations: 1 };
-        let d = decide(&p, &SquaredEuclidean, &plans, (&children, &[child_node]), Some(&cands), &observed, rules);
+        let d = decide(&p, &SquaredEuclidean, &plans, &[child_node], Some(&cands), &observed, rules);
         (d, plans[0].controls[0], u)
     }
 

@@ -191,7 +191,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
 
     /// The epoch of the current tree as published: this process and the tree's resets.
     pub fn epoch(&self) -> u64 {
-        self.epoch_base | (self.planner.tree().epoch() & 0xFFFF_FFFF)
+        published_epoch(self.epoch_base, self.planner.tree())
     }
 
     /// Why a target cannot be answered, if it cannot: a re-root must name a node of the
@@ -281,7 +281,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
         let reroot_start = monotonic_ns();
         // A restart from the root it already has (a hold that found nothing yet: the
         // target names this tree's root) continues that search rather than repeating it.
-        let epoch = self.epoch_base | (planner.tree().epoch() & 0xFFFF_FFFF);
+        let epoch = published_epoch(self.epoch_base, planner.tree());
         let tree = planner.tree();
         let named = self.has_tree && t.epoch == epoch && t.node != NODE_NONE;
         let same_root = named && t.kind == TARGET_RESTART && tree.node(tree.root()).key == t.node;
@@ -343,7 +343,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> ReplannerCore<NX, NU, 
             root: to_bus(&root),
             iterations: done,
             tree_nodes: planner.tree().len() as u64,
-            epoch: self.epoch_base | (planner.tree().epoch() & 0xFFFF_FFFF),
+            epoch: published_epoch(self.epoch_base, planner.tree()),
             root_node: planner.tree().node(planner.tree().root()).key,
             entries,
             budget: budget_n,
@@ -467,6 +467,11 @@ impl service::SystemBody for Job {
         std::mem::forget(core);
         exit
     }
+}
+
+/// A tree's epoch as published: the process's part (high bits) and the tree's resets.
+fn published_epoch<const NX: usize, const NU: usize>(base: u64, tree: &aura_planning::Tree<NX, NU>) -> u64 {
+    base | (tree.epoch() & 0xFFFF_FFFF)
 }
 
 /// The header of the plan set `a` answers with.

@@ -226,14 +226,17 @@ pub struct Figures {
     pub late_optimiser: u64,
     pub late_replanner: u64,
     pub restart_plans: u64,
-    /// Cycles whose control was a repair from the observed state (source SOURCE_REPAIR).
-    pub repairs: u64,
-    /// Executed cycles per control source, in the order of [`SOURCES`].
+    /// Executed cycles per control source, in the order of [`SOURCES`] (repairs among them).
     pub sources: [u64; SOURCES.len()],
     pub in_goal: bool,
 }
 
 impl Figures {
+    /// Executed cycles whose control came from `source`.
+    pub fn count_of(&self, source: u32) -> u64 {
+        SOURCES.iter().position(|(code, _)| *code == source).map_or(0, |i| self.sources[i])
+    }
+
     pub fn of(scene: &Scene, disk: &OnDisk) -> Figures {
         let (nx, _) = dims(scene);
         let mut f = Figures::default();
@@ -254,7 +257,6 @@ impl Figures {
             f.late_optimiser += bit(FALLBACK_LATE_OPTIMISER);
             f.late_replanner += bit(FALLBACK_LATE_REPLANNER);
             f.restart_plans += bit(FALLBACK_RESTART_PLAN);
-            f.repairs += u64::from(r.source == SOURCE_REPAIR);
             if let Some(i) = SOURCES.iter().position(|(code, _)| *code == r.source) {
                 f.sources[i] += 1;
             }
@@ -304,7 +306,7 @@ pub fn summary_json(
             "safe_hold": safe_holds,
         },
         "restart_plans": rp,
-        "repairs": fig.repairs,
+        "repairs": fig.count_of(SOURCE_REPAIR),
         "control_sources": SOURCES
             .iter()
             .zip(fig.sources)

@@ -105,7 +105,7 @@ fn read_marker(root: &Path) -> Option<String> {
 fn sweep_in(dir: &Path) -> Vec<PathBuf> {
     let mut removed = Vec::new();
     for (mut group, _) in Group::roots_in(dir) {
-        let root: PathBuf = group.root.components().collect();
+        let root = group.root_entry();
         let Some(id) = root.file_name().and_then(|n| n.to_str()).and_then(|n| n.strip_prefix("aura-iox-")) else {
             continue;
         };

@@ -505,8 +505,7 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
                     restart_threshold: f.replan.restart_threshold,
                     optimiser: f.strategy != Strategy::ReplanOnly,
                 };
-                let children = (&c.children[..], &c.child_nodes[..]);
-                decide(&self.problem, &loss, &plans, children, candidates.as_ref(), &x, rules)
+                decide(&self.problem, &loss, &plans, &c.child_nodes, candidates.as_ref(), &x, rules)
             }),
             // Mppi: never here (aura-mppi runs in the synchroniser's slot instead).
             Strategy::OpenLoop | Strategy::Restart | Strategy::Mppi => match plans.first() {
