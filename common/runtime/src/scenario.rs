@@ -193,6 +193,11 @@ impl Default for Limits {
     }
 }
 
+/// The default cap of each module's log, MiB.
+pub const DEFAULT_LOG_CAP_MIB: f64 = 64.0;
+const MIN_LOG_CAP_MIB: f64 = 0.0625;
+const MAX_LOG_CAP_MIB: f64 = 1_048_576.0;
+
 /// Restart policy and shutdown timing (each field optional: the defaults below).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -206,11 +211,20 @@ pub struct Supervision {
     pub health_timeout_s: f64,
     /// Grace between stop → SIGTERM → SIGKILL.
     pub stop_timeout_s: f64,
+    /// Each module's log (`logs/MODULE.log`) is rotated to `MODULE.log.1` at this size, MiB
+    /// (the older `.1` is discarded): a module's logs take at most twice this.
+    pub log_cap_mib: f64,
 }
 
 impl Default for Supervision {
     fn default() -> Self {
-        Supervision { max_restarts: 3, backoff_ms: 200, health_timeout_s: 60.0, stop_timeout_s: 2.0 }
+        Supervision {
+            max_restarts: 3,
+            backoff_ms: 200,
+            health_timeout_s: 60.0,
+            stop_timeout_s: 2.0,
+            log_cap_mib: DEFAULT_LOG_CAP_MIB,
+        }
     }
 }
 
@@ -785,6 +799,12 @@ fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> {
     }
     seconds("supervision.health_timeout_s", s.health_timeout_s)?;
     seconds("supervision.stop_timeout_s", s.stop_timeout_s)?;
+    if !(MIN_LOG_CAP_MIB..=MAX_LOG_CAP_MIB).contains(&s.log_cap_mib) {
+        return e(
+            "supervision.log_cap_mib",
+            format!("must be from {MIN_LOG_CAP_MIB} (64 KiB) to {MAX_LOG_CAP_MIB} MiB, got {}", s.log_cap_mib),
+        );
+    }
     if f.clock == ClockMode::Realtime {
         // Every realtime budget becomes a deadline `now + budget × time_scale`.
         for (field, plant_s) in
