@@ -380,7 +380,9 @@ pub struct CycleRecord {
     pub plan: u32,
     pub source: u32,
     pub fallbacks: u32,
-    pub _pad: u32,
+    /// The record's number in the run (1, 2, …, no gaps): how the supervisor finds a record
+    /// lost on the way, and what it acknowledges ([`RecordAck`]).
+    pub seq: u32,
     /// The last input's arrival and the next command's publication (the decision latency).
     pub last_input_ns: u64,
     pub decided_ns: u64,
@@ -425,6 +427,18 @@ pub struct RunControl {
     pub _pad: u32,
 }
 
+/// The supervisor's receipt for the cycle records: every record with `seq` up to
+/// `through` is on disk; `highest` is the largest `seq` it has seen (a record below it
+/// and not acknowledged was lost on the way, and is sent again).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("AuraRecordAck")]
+pub struct RecordAck {
+    pub header: Header,
+    pub through: u64,
+    pub highest: u64,
+}
+
 /// [`RunSummary::outcome`]
 pub const OUTCOME_GOAL: u32 = 0;
 pub const OUTCOME_CYCLE_LIMIT: u32 = 1;
@@ -439,7 +453,8 @@ pub const OUTCOME_NO_PLAN: u32 = 4;
 pub struct RunSummary {
     pub header: Header,
     pub outcome: u32,
-    pub _pad: u32,
+    /// Cycle records sent in the run (the last record's `seq`).
+    pub records: u32,
     pub cycles: u64,
     pub offline_s: f64,
     pub execution_s: f64,

@@ -44,6 +44,9 @@ pub const TREE: ServiceSpec = large("aura/tree");
 pub const REPORT: ServiceSpec = ServiceSpec { max_publishers: 12, ..small("aura/report", 2048) };
 /// synchroniser → supervisor: one record per cycle.
 pub const CYCLE_RECORD: ServiceSpec = small("aura/cycle_record", 512);
+/// supervisor → synchroniser: which cycle records are on disk (back-pressure in lockstep,
+/// re-sending in realtime).
+pub const RECORD_ACK: ServiceSpec = small("aura/record_ack", 8);
 /// synchroniser → supervisor: the run's end and its figures.
 pub const SUMMARY: ServiceSpec = small("aura/summary", 4);
 /// every module → supervisor: sign of life.
@@ -54,7 +57,7 @@ pub const HEALTH: ServiceSpec = ServiceSpec { max_subscribers: 12, history: 8, .
 pub const RUN_CONTROL: ServiceSpec = ServiceSpec { max_subscribers: 12, history: 1, ..small("aura/run_control", 4) };
 
 /// Every service, for listings and tests.
-pub const ALL: [ServiceSpec; 14] = [
+pub const ALL: [ServiceSpec; 15] = [
     COMMAND,
     ACTUATION,
     PLANT_STATE,
@@ -65,6 +68,7 @@ pub const ALL: [ServiceSpec; 14] = [
     TREE,
     REPORT,
     CYCLE_RECORD,
+    RECORD_ACK,
     SUMMARY,
     HEARTBEAT,
     HEALTH,

@@ -119,6 +119,7 @@ has_header!(
     TreeHeader,
     Report,
     CycleRecord,
+    RecordAck,
     RunSummary,
     Heartbeat,
     Health,
@@ -149,6 +150,7 @@ pub fn expected_senders(spec: &ServiceSpec) -> &'static [Module] {
         n if n == names::TREE.name => REPLANNER,
         n if n == names::REPORT.name => &MEMBERS,
         n if n == names::CYCLE_RECORD.name => SYNC,
+        n if n == names::RECORD_ACK.name => SUPERVISOR,
         n if n == names::SUMMARY.name => SYNC,
         n if n == names::HEARTBEAT.name => &MEMBERS,
         n if n == names::HEALTH.name => SUPERVISOR,
@@ -465,6 +467,12 @@ impl Validate for CycleRecord {
             return Err(format!("plan = {}: not an index into a plan set of at most {}", self.plan, limits.plans));
         }
         one_of("source", self.source, &SOURCES)?;
+        if self.seq == 0 || u64::from(self.seq) > self.header.cycle {
+            return Err(format!(
+                "seq = {}: records are numbered from 1, at most one a cycle (header.cycle = {})",
+                self.seq, self.header.cycle
+            ));
+        }
         bits(
             "fallbacks",
             self.fallbacks,
@@ -492,6 +500,7 @@ impl Validate for RunSummary {
         let max = limits.max_cycles.saturating_add(1);
         for (field, n) in [
             ("cycles", self.cycles),
+            ("records", u64::from(self.records)),
             ("late_optimiser", self.late_optimiser),
             ("late_replanner", self.late_replanner),
             ("restart_plans", self.restart_plans),
@@ -512,6 +521,15 @@ impl Validate for RunSummary {
             return Err("detail: 96 bytes without a terminating NUL".into());
         }
         Ok(())
+    }
+}
+
+impl Validate for RecordAck {
+    /// through at most highest, both within the cycle limit (one record a cycle at most).
+    fn validate(&self, limits: &Limits) -> Result<(), String> {
+        cycle(&self.header, limits)?;
+        at_most("highest", self.highest, limits.max_cycles.saturating_add(1), "the cycle limit + 1")?;
+        at_most("through", self.through, self.highest, "highest")
     }
 }
 
@@ -1026,7 +1044,7 @@ mod tests {
             plan: 1,
             source: SOURCE_OPTIMISED,
             fallbacks: FALLBACK_LATE_OPTIMISER | FALLBACK_SAFE_HOLD,
-            _pad: 0,
+            seq: 3,
             last_input_ns: 0,
             decided_ns: 0,
         };
@@ -1041,6 +1059,8 @@ mod tests {
                 ("plan = 2", |r| r.plan = 2),
                 ("source = 6", |r| r.source = 6),
                 ("fallbacks = 0x10", |r| r.fallbacks = 16),
+                ("seq = 0", |r| r.seq = 0),
+                ("seq = 5: records are numbered from 1, at most one a cycle", |r| r.seq = 5),
             ],
         );
     }
@@ -1050,7 +1070,7 @@ mod tests {
         let mut good = RunSummary {
             header: h(Module::Synchroniser, 20),
             outcome: OUTCOME_GOAL,
-            _pad: 0,
+            records: 19,
             cycles: 20,
             offline_s: 1.0,
             execution_s: 2.0,
@@ -1069,6 +1089,7 @@ mod tests {
             &[
                 ("outcome = 5", |s| s.outcome = 5),
                 ("cycles = 1000", |s| s.cycles = 1000),
+                ("records = 1000", |s| s.records = 1000),
                 ("late_optimiser = 102", |s| s.late_optimiser = 102),
                 ("restart_plans = 18446744073709551615", |s| s.restart_plans = u64::MAX),
                 ("offline_s = NaN", |s| s.offline_s = f64::NAN),
@@ -1099,6 +1120,10 @@ mod tests {
         refuses(
             RunControl { header: h(Module::Supervisor, 0), kind: CONTROL_STOP, _pad: 0 },
             &[("kind = 1", |c| c.kind = 1), ("header.cycle = 4096", |c| c.header.cycle = 4096)],
+        );
+        refuses(
+            RecordAck { header: h(Module::Supervisor, 0), through: 3, highest: 7 },
+            &[("through = 8: more than highest", |a| a.through = 8), ("highest = 5000", |a| a.highest = 5000)],
         );
     }
 

@@ -155,7 +155,7 @@ fn any_cycle_record() -> impl Strategy<Value = CycleRecord> {
             plan,
             source,
             fallbacks,
-            _pad: 0,
+            seq: t as u32,
             last_input_ns: t,
             decided_ns: t.rotate_left(7),
         },
@@ -175,7 +175,7 @@ fn any_summary() -> impl Strategy<Value = RunSummary> {
             RunSummary {
                 header,
                 outcome,
-                _pad: 0,
+                records: lo as u32,
                 cycles,
                 offline_s,
                 execution_s,
@@ -467,7 +467,7 @@ fn valid_cycle_record() -> impl Strategy<Value = CycleRecord> {
             plan,
             source,
             fallbacks,
-            _pad: 0,
+            seq: header.cycle as u32,
             last_input_ns: header.stamp_ns,
             decided_ns: 0,
         })
@@ -481,7 +481,7 @@ fn valid_summary() -> impl Strategy<Value = RunSummary> {
             let mut s = RunSummary {
                 header,
                 outcome,
-                _pad: 0,
+                records: c[0] as u32,
                 cycles: c[0],
                 offline_s: f[0],
                 execution_s: f[1],

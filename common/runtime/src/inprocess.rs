@@ -66,11 +66,14 @@ impl SyncPorts for &Queues {
         Ok(n)
     }
     fn record(&self, r: CycleRecord) -> Result<()> {
-        self.records.borrow_mut().insert(r.header.cycle, r);
+        let mut records = self.records.borrow_mut();
+        let seq = records.len() as u32 + 1;
+        records.insert(r.header.cycle, CycleRecord { seq, ..r });
         Ok(())
     }
     fn summary(&self, s: RunSummary) -> Result<()> {
-        *self.summary.borrow_mut() = Some(s);
+        let records = self.records.borrow().len() as u32;
+        *self.summary.borrow_mut() = Some(RunSummary { records, ..s });
         Ok(())
     }
     fn report(&self, _r: Report) {}

@@ -24,6 +24,7 @@ pub mod mppi;
 pub mod node;
 pub mod optimiser;
 pub mod plans;
+pub mod records;
 pub mod replanner;
 pub mod scenario;
 pub mod service;

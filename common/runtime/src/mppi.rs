@@ -24,6 +24,7 @@
 use crate::convert::{from_bus, to_bus};
 use crate::error::{other, Result};
 use crate::node::Step;
+use crate::records::RecordLink;
 use crate::scenario::ClockMode;
 use crate::service::{self, Ctx, Exit};
 use aura_bus::*;
@@ -78,8 +79,7 @@ impl service::SystemBody for Job {
         let observations = ctx.bus.inbox::<Observation>(&names::OBSERVATION)?;
         let health = ctx.bus.inbox::<Health>(&names::HEALTH)?;
         let command = ctx.bus.outbox::<Command>(&names::COMMAND)?;
-        let record = ctx.bus.outbox::<CycleRecord>(&names::CYCLE_RECORD)?;
-        let summary = ctx.bus.outbox::<RunSummary>(&names::SUMMARY)?;
+        let link = RecordLink::open(ctx)?;
         tracing::info!(
             horizon = settings.horizon,
             samples = settings.samples,
@@ -104,7 +104,7 @@ impl service::SystemBody for Job {
             let mut s = RunSummary {
                 header: ctx.bus.header(k),
                 outcome,
-                _pad: 0,
+                records: 0,
                 cycles: k,
                 offline_s: 0.0,
                 execution_s: totals.execution_ns as f64 * 1e-9,
@@ -122,7 +122,8 @@ impl service::SystemBody for Job {
                 detail: [0; 96],
             };
             s.set_detail(detail);
-            summary.send(s)?;
+            link.finish(s);
+            link.pump(ctx)?;
             tracing::info!(outcome, cycles = k, cost = totals.cost, detail, "run finished");
             Ok(())
         };
@@ -192,7 +193,9 @@ impl service::SystemBody for Job {
             Ok(Ok(Cycle { k, start_ns, due_ns, control: step.control, expected, obs: None }))
         };
 
-        ctx.serve(&[observations.listener(), health.listener()], || {
+        let mut held_since: Option<u64> = None;
+        ctx.serve(&[observations.listener(), health.listener(), link.listener()], || {
+            let resend_by = link.pump(ctx)?;
             while let Some(h) = health.receive()? {
                 if !ctx.admit_valid("a health message", &h.header, &[Module::Supervisor], &h) {
                     continue;
@@ -213,7 +216,7 @@ impl service::SystemBody for Job {
                 }
             }
             if finished {
-                return Ok(Step::idle(0));
+                return Ok(Step::idle(0).or_by(resend_by));
             }
             let is_up = |m: Module| up.get(&(m as u32)).copied().unwrap_or(false);
             match cycle.take() {
@@ -232,7 +235,15 @@ impl service::SystemBody for Job {
                     }
                 }
                 None => {}
+                Some(c) if c.obs.is_some() && !realtime && !link.has_room() => {
+                    // Lockstep: wait for the supervisor to take the records.
+                    held_since.get_or_insert_with(monotonic_ns);
+                    cycle = Some(c);
+                }
                 Some(c) if c.obs.is_some() => {
+                    if let Some(t) = held_since.take() {
+                        run_start_ns = run_start_ns.saturating_add(monotonic_ns().saturating_sub(t));
+                    }
                     let (obs, received_ns) = c.obs.expect("checked");
                     if obs.status != OBS_OK {
                         let why = match obs.state.check(NX) {
@@ -249,7 +260,7 @@ impl service::SystemBody for Job {
                     totals.tracking_n += 1;
                     totals.cost += system.distance(&observed, &x);
                     observed = x;
-                    record.send(CycleRecord {
+                    link.send(CycleRecord {
                         header: ctx.bus.header(c.k),
                         observed: to_bus(&x),
                         nominal: to_bus(&c.expected),
@@ -257,7 +268,7 @@ impl service::SystemBody for Job {
                         plan: 0,
                         source: SOURCE_MPPI,
                         fallbacks: 0,
-                        _pad: 0,
+                        seq: 0,
                         last_input_ns: received_ns,
                         decided_ns: 0,
                     })?;
@@ -302,11 +313,12 @@ impl service::SystemBody for Job {
                 }
             }
             let now = monotonic_ns();
-            Ok(match &cycle {
+            let step = match &cycle {
                 Some(c) if c.due_ns > 0 => Step::by(deadline_after(c.due_ns, grace_ns).max(now + 1_000_000), c.k),
                 Some(c) => Step::idle(c.k),
                 None => Step::idle(0),
-            })
+            };
+            Ok(step.or_by(resend_by))
         })
     }
 }

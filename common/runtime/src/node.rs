@@ -40,6 +40,16 @@ impl Step {
         Step { wake_by_ns: (ns > 0).then_some(ns), cycle, exit: None }
     }
 
+    /// Also wake at `ns` (`0`: no change), whichever comes first.
+    pub fn or_by(self, ns: u64) -> Step {
+        let wake_by_ns = match (self.wake_by_ns, ns) {
+            (w, 0) => w,
+            (Some(w), n) => Some(w.min(n)),
+            (None, n) => Some(n),
+        };
+        Step { wake_by_ns, ..self }
+    }
+
     pub fn exit(exit: Exit) -> Step {
         Step { exit: Some(exit), ..Step::default() }
     }

@@ -328,7 +328,7 @@ mod tests {
             plan: 0,
             source: SOURCE_PLANNER,
             fallbacks: FALLBACK_LATE_OPTIMISER,
-            _pad: 0,
+            seq: 1,
             last_input_ns: 0,
             decided_ns: 0,
         }

@@ -9,6 +9,7 @@ pub mod journal;
 pub mod outputs;
 mod progress;
 pub mod rebuild;
+mod receipts;
 pub mod rundir;
 mod sweep;
 
@@ -22,10 +23,15 @@ use children::{terminate_all, wait_all, Supervised};
 use journal::Journal;
 use outputs::{Ending, Heard};
 use progress::Progress;
+use receipts::Receipts;
 use std::collections::BTreeMap;
 use std::os::unix::fs::DirBuilderExt;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
+
+/// A gap this long between two turns of the supervisor's loop (50 ms apart) means the
+/// supervisor was not running.
+const PAUSE_NOTICED: Duration = Duration::from_secs(2);
 
 /// The executables of the built-in services, found beside the supervisor's own.
 pub fn service_program(module: Module) -> PathBuf {
@@ -127,6 +133,9 @@ struct Supervisor<'a> {
     dir: &'a Path,
     group: &'a Group,
     run_id: u64,
+    /// Time the supervisor itself did not run (stopped, or starved of the CPU): not held
+    /// against the group's heartbeats or the wall-clock limit.
+    paused: std::cell::Cell<Duration>,
 }
 
 /// The inboxes whose messages go into the run's records.
@@ -136,6 +145,8 @@ struct Inboxes {
     summaries: Inbox<RunSummary>,
     trees: SliceInbox<TreeHeader, TreeSegment>,
     plan_sets: SliceInbox<PlanSetHeader, PlanEntry>,
+    /// Receipts for the records (the synchroniser's back-pressure and re-sending).
+    acks: Outbox<RecordAck>,
 }
 
 /// Everything heard on the bus that goes into the outputs: records and reports go to disk
@@ -159,6 +170,9 @@ struct Recorder<'a> {
     last_plan: Vec<[f64; 3]>,
     /// Messages refused (malformed, from the wrong sender or another run).
     refused: u64,
+    /// The records' `seq`s on disk, and the last receipt sent (through, highest).
+    receipts: Receipts,
+    acked: (u64, u64),
 }
 
 impl Recorder<'_> {
@@ -219,9 +233,21 @@ impl Recorder<'_> {
         if let Err(e) = self.journal.reports(&reports) {
             self.journal_failed(e);
         }
-        let records = self.admitted(&names::CYCLE_RECORD, inbox.records.drain()?);
+        let mut records = self.admitted(&names::CYCLE_RECORD, inbox.records.drain()?);
+        records.retain(|r| self.receipts.take(u64::from(r.seq)));
         if let Err(e) = self.journal.records(&records) {
             self.journal_failed(e);
+        }
+        let receipt = (self.receipts.through, self.receipts.highest());
+        if receipt != self.acked {
+            let ack = RecordAck {
+                header: Header::now(Module::Supervisor, self.run_id, 0),
+                through: receipt.0,
+                highest: receipt.1,
+            };
+            if inbox.acks.send(ack).is_ok() {
+                self.acked = receipt;
+            }
         }
         for r in &records {
             let obs = r.observed.as_slice();
@@ -291,7 +317,7 @@ impl Supervisor<'_> {
         if let Err(e) = sweep::mark(group) {
             tracing::warn!("cannot mark the group root as this supervisor's: {e}");
         }
-        Ok(Supervisor { scenario, dir, group, run_id })
+        Ok(Supervisor { scenario, dir, group, run_id, paused: Default::default() })
     }
 
     fn children(&self) -> Vec<Supervised> {
@@ -345,6 +371,7 @@ impl Supervisor<'_> {
             summaries: bus.inbox::<RunSummary>(&names::SUMMARY)?,
             trees: bus.slice_inbox::<TreeHeader, TreeSegment>(&names::TREE)?,
             plan_sets: bus.slice_inbox::<PlanSetHeader, PlanEntry>(&names::PLAN_SET)?,
+            acks: bus.outbox::<RecordAck>(&names::RECORD_ACK)?,
         };
         let health = bus.outbox::<Health>(&names::HEALTH)?;
         let control = bus.outbox::<RunControl>(&names::RUN_CONTROL)?;
@@ -383,6 +410,8 @@ impl Supervisor<'_> {
             first_plan_cost: None,
             last_plan: Vec::new(),
             refused: 0,
+            receipts: Receipts::default(),
+            acked: (0, 0),
         };
         let grace = Duration::from_secs_f64(f.supervision.stop_timeout_s);
         let mut kids = self.children();
@@ -413,7 +442,7 @@ impl Supervisor<'_> {
         rec.progress.finish();
         let wall = started.elapsed().as_secs_f64();
         let restarts: BTreeMap<String, u32> = kids.iter().map(|k| (k.module.name().to_string(), k.restarts)).collect();
-        let Recorder { journal, summary, tree, first_plan, first_plan_cost, last_plan, refused, .. } = rec;
+        let Recorder { journal, summary, tree, first_plan, first_plan_cost, last_plan, refused, receipts, .. } = rec;
         let io = |e| crate::error::RuntimeError::Io(format!("writing outputs to {}", self.dir.display()), e);
         journal.finish().map_err(io)?;
         // The strategy as the scenario file spells it.
@@ -429,6 +458,8 @@ impl Supervisor<'_> {
             refused: Some(refused),
             first_plan_cost,
             strategy: Some(strategy.as_str()),
+            receipts: Some(&receipts),
+            paused_s: self.paused.get().as_secs_f64(),
         };
         outputs::write_summary(self.dir, scene, &heard, &Ending::of(&outcome), wall, &restarts).map_err(io)?;
         if let Ok(v) = std::fs::read_to_string(self.dir.join("summary.json"))
@@ -466,10 +497,25 @@ impl Supervisor<'_> {
         let send_health = |m: Module, state: u32, pid: u32| {
             let _ = health.send(Health { header: bus.header(0), module: m as u32, state, pid, _pad: 0 });
         };
+        let mut last_turn = Instant::now();
         loop {
             if service::sleep(waitset, Duration::from_millis(50))?.is_some() {
                 tracing::warn!("signal received: stopping the group");
                 return Ok(Outcome::Interrupted);
+            }
+            // The loop turns every 50 ms: a longer gap is the supervisor's own absence.
+            let gap = std::mem::replace(&mut last_turn, Instant::now()).elapsed();
+            if gap > PAUSE_NOTICED {
+                self.paused.set(self.paused.get() + gap);
+                tracing::warn!(
+                    seconds = gap.as_secs_f64(),
+                    "the supervisor did not run for {:.1} s (stopped or starved): that time is not held against the group",
+                    gap.as_secs_f64()
+                );
+                for k in kids.iter_mut() {
+                    k.last_seen = Instant::now();
+                    k.started = k.started.checked_add(gap).unwrap_or(k.started);
+                }
             }
             beats.take_events();
             while let Some(b) = beats.receive()? {
@@ -554,7 +600,7 @@ impl Supervisor<'_> {
                     tracing::warn!(dead, "cleaned up dead iceoryx2 nodes");
                 }
             }
-            if started.elapsed() > wall_limit {
+            if started.elapsed().saturating_sub(self.paused.get()) > wall_limit {
                 return Ok(Outcome::NotReached("the supervisor's wall-clock limit".into()));
             }
         }
@@ -588,6 +634,8 @@ mod tests {
             first_plan_cost: None,
             last_plan: Vec::new(),
             refused: 0,
+            receipts: Receipts::default(),
+            acked: (0, 0),
         };
         let good = CycleRecord {
             header: Header::now(Module::Synchroniser, 7, 1),
@@ -597,7 +645,7 @@ mod tests {
             plan: 0,
             source: SOURCE_PLANNER,
             fallbacks: 0,
-            _pad: 0,
+            seq: 1,
             last_input_ns: 0,
             decided_ns: 0,
         };

@@ -195,6 +195,10 @@ pub struct Heard<'a> {
     pub first_plan_cost: Option<f64>,
     /// The scenario's strategy (`aura`, `restart`, …), when the supervisor knew it.
     pub strategy: Option<&'a str>,
+    /// Which records came (by number), when the supervisor kept count.
+    pub receipts: Option<&'a super::receipts::Receipts>,
+    /// Seconds the supervisor itself did not run.
+    pub paused_s: f64,
 }
 
 /// How the run ended, for summary.json.
@@ -324,6 +328,12 @@ pub fn summary_json(
     if disk.bad_rows > 0 {
         summary["unreadable_rows"] = disk.bad_rows.into();
     }
+    if let Some(r) = heard.receipts {
+        summary["records"] = r.json(s.map(|s| u64::from(s.records)));
+    }
+    if heard.paused_s > 0.0 {
+        summary["supervisor_paused_s"] = heard.paused_s.into();
+    }
     summary
 }
 
@@ -393,8 +403,12 @@ pub fn plain_summary(summary: &serde_json::Value) -> String {
         Some(c) => format!(" (first plan {c:.2})"),
         None => String::new(),
     };
+    let lost = match summary["records"]["missing"].as_u64() {
+        Some(n) if n > 0 => format!("; {n} cycle records lost (see summary.json records.gaps)"),
+        _ => String::new(),
+    };
     format!(
-        "{} in {} cycles, {:.2} s wall; executed cost {:.2}{first}; mean tracking error {:.4}; fallbacks {}",
+        "{} in {} cycles, {:.2} s wall; executed cost {:.2}{first}; mean tracking error {:.4}; fallbacks {}{lost}",
         summary["outcome"].as_str().unwrap_or("?"),
         summary["cycles"],
         num("wall_time_s").unwrap_or(f64::NAN),
@@ -419,6 +433,9 @@ mod tests {
             "goal reached in 41 cycles, 0.92 s wall; executed cost 23.77 (first plan 18.81); \
              mean tracking error 0.0348; fallbacks 1"
         );
+        let mut lossy = v.clone();
+        lossy["records"] = serde_json::json!({"missing": 3});
+        assert!(plain_summary(&lossy).ends_with("fallbacks 1; 3 cycle records lost (see summary.json records.gaps)"));
         let mut no_plan = v.clone();
         no_plan["first_plan_cost"] = serde_json::Value::Null;
         assert!(plain_summary(&no_plan).contains("executed cost 23.77; mean"));

@@ -112,7 +112,7 @@ mod tests {
             plan: 0,
             source: SOURCE_OPTIMISED,
             fallbacks,
-            _pad: 0,
+            seq: 1,
             last_input_ns: 0,
             decided_ns: 0,
         };

@@ -358,7 +358,7 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
         let mut s = RunSummary {
             header: self.ports.header(c.k),
             outcome,
-            _pad: 0,
+            records: 0,
             cycles: c.k,
             offline_s: t.offline_ns as f64 * 1e-9,
             execution_s: t.execution_ns as f64 * 1e-9,
@@ -468,7 +468,7 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
             plan: c.plan,
             source: c.source,
             fallbacks: c.fallbacks,
-            _pad: 0,
+            seq: 0,
             last_input_ns: decided_from,
             decided_ns: 0,
         })?;

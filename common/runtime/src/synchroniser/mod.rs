@@ -6,6 +6,7 @@ mod cycle;
 
 use crate::error::Result;
 use crate::node::Step;
+use crate::records::RecordLink;
 use crate::scenario::Scenario;
 use crate::service::{self, Ctx, Exit};
 use aura_bus::*;
@@ -29,18 +30,22 @@ impl service::SystemBody for Job {
         let plan_sets = ctx.bus.slice_inbox::<PlanSetHeader, PlanEntry>(&names::PLAN_SET)?;
         let cand_in = ctx.bus.slice_inbox::<CandidateHeader, Candidate>(&names::CANDIDATES)?;
         let health = ctx.bus.inbox::<Health>(&names::HEALTH)?;
+        let link = RecordLink::open(ctx)?;
         let ports = BusPorts {
             ctx,
             command: ctx.bus.outbox(&names::COMMAND)?,
             target: ctx.bus.slice_outbox(&names::TARGET, f.limits.max_children)?,
-            record: ctx.bus.outbox(&names::CYCLE_RECORD)?,
-            summary: ctx.bus.outbox(&names::SUMMARY)?,
+            link: &link,
         };
         let mut sync = Sync::new(scenario, system, ports)?;
         let needed = [Module::Bridge, Module::Executor, Module::Replanner, Module::Optimiser];
         let mut cycle: Option<Cycle<NX, NU>> = None;
-        let listeners = [observations.listener(), plan_sets.listener(), cand_in.listener(), health.listener()];
+        // Lockstep: since when the group waits for the supervisor to take the records.
+        let mut held_since: Option<u64> = None;
+        let listeners =
+            [observations.listener(), plan_sets.listener(), cand_in.listener(), health.listener(), link.listener()];
         ctx.serve(&listeners, || {
+            let resend_by = link.pump(ctx)?;
             while let Some(h) = health.receive()? {
                 if !ctx.admit_valid("a health message", &h.header, &[Module::Supervisor], &h) {
                     continue;
@@ -115,7 +120,26 @@ impl service::SystemBody for Job {
                             cycle = Some(sync.begin(offline)?);
                         }
                     }
-                    Some(c) if sync.ready(&c) => cycle = sync.conclude(c)?,
+                    Some(c) if sync.ready(&c) && !sync.realtime() && !link.has_room() => {
+                        if held_since.is_none() {
+                            tracing::warn!(cycle = c.k, "the supervisor is behind on the records: waiting");
+                            held_since = Some(monotonic_ns());
+                        }
+                        cycle = Some(c);
+                    }
+                    Some(c) if sync.ready(&c) => {
+                        if let Some(t) = held_since.take() {
+                            // Time spent waiting for the supervisor is not the run's.
+                            let waited = monotonic_ns().saturating_sub(t);
+                            sync.run_start_ns = sync.run_start_ns.saturating_add(waited);
+                            tracing::info!(
+                                cycle = c.k,
+                                waited_s = waited as f64 * 1e-9,
+                                "the records are taken: going on"
+                            );
+                        }
+                        cycle = sync.conclude(c)?;
+                    }
                     Some(c) => {
                         // Realtime: the plant must answer within its interval and a grace.
                         if sync.realtime() && c.kind != Kind::Offline && c.obs.is_none() && c.due_ns > 0 {
@@ -131,14 +155,15 @@ impl service::SystemBody for Job {
             }
             // Realtime: wake at the cycle's due time, then at the end of the bridge's grace.
             let now = monotonic_ns();
-            Ok(match &cycle {
+            let step = match &cycle {
                 Some(c) if c.due_ns > now => Step::by(c.due_ns, c.k),
                 Some(c) if c.due_ns > 0 && c.obs.is_none() => {
                     Step::by(deadline_after(c.due_ns, sync.wall_ns(f.dt).max(500_000_000)).max(now + 1_000_000), c.k)
                 }
                 Some(c) => Step::idle(c.k),
                 None => Step::idle(0),
-            })
+            };
+            Ok(step.or_by(resend_by))
         })
     }
 }
@@ -148,8 +173,7 @@ struct BusPorts<'a> {
     ctx: &'a Ctx,
     command: Outbox<Command>,
     target: SliceOutbox<TargetHeader, Edge>,
-    record: Outbox<CycleRecord>,
-    summary: Outbox<RunSummary>,
+    link: &'a RecordLink,
 }
 
 impl SyncPorts for BusPorts<'_> {
@@ -165,10 +189,11 @@ impl SyncPorts for BusPorts<'_> {
         Ok(self.target.send(h, edges)?)
     }
     fn record(&self, r: CycleRecord) -> Result<()> {
-        Ok(self.record.send(r)?)
+        self.link.send(r)
     }
     fn summary(&self, s: RunSummary) -> Result<()> {
-        Ok(self.summary.send(s)?)
+        self.link.finish(s);
+        self.link.pump(self.ctx).map(drop)
     }
     fn report(&self, r: Report) {
         self.ctx.report(r)
