@@ -10,6 +10,8 @@ pub mod angle;
 pub mod car;
 pub mod collision;
 pub mod double_integrator;
+pub mod number;
+pub mod open;
 pub mod planar;
 pub mod pushing;
 pub mod registry;

@@ -5,6 +5,7 @@ use crate::settings::{MppiSettings, SettingsError};
 use aura_model::{rng, Control, Scene, State, System};
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// Rollouts handed to one rayon task at least (a rollout is tens of microseconds).
@@ -38,6 +39,8 @@ pub struct MppiStep<const NU: usize> {
     pub iterations: usize,
     /// Whether the deadline stopped the iterations early.
     pub deadline_hit: bool,
+    /// Whether a stop request ended the iterations early.
+    pub stopped: bool,
     /// The last iteration's statistics.
     pub last: IterationStats,
     /// Wall time of the call.
@@ -295,13 +298,29 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Mppi<NX, NU, S> {
     /// so equal seeds and states give equal controls on any rayon pool. Runs on the
     /// current rayon pool.
     pub fn control(&mut self, state: &State<NX>, cycle_seed: u64, deadline: Option<Instant>) -> MppiStep<NU> {
+        self.control_until(state, cycle_seed, deadline, &AtomicBool::new(false))
+    }
+
+    /// As [`Mppi::control`], and stops before any further iteration once `stop` is set (a
+    /// stop order or SIGTERM): a long iteration budget cannot hold a process past its end.
+    pub fn control_until(
+        &mut self,
+        state: &State<NX>,
+        cycle_seed: u64,
+        deadline: Option<Instant>,
+        stop: &AtomicBool,
+    ) -> MppiStep<NU> {
         let start = Instant::now();
         let mut slowest = Duration::ZERO;
         let mut last = None;
         let mut iterations = 0;
-        let mut deadline_hit = false;
+        let (mut deadline_hit, mut stopped) = (false, false);
         while iterations < self.settings.iterations {
             if iterations > 0 {
+                if stop.load(Ordering::Relaxed) {
+                    stopped = true;
+                    break;
+                }
                 if let Some(d) = deadline {
                     if Instant::now() + slowest > d {
                         deadline_hit = true;
@@ -317,7 +336,7 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Mppi<NX, NU, S> {
         let last = last.expect("at least one iteration runs");
         let control = self.system.clamp_control(&self.nominal[0]);
         self.shift();
-        MppiStep { control, cost: last.nominal_cost, iterations, deadline_hit, last, elapsed: start.elapsed() }
+        MppiStep { control, cost: last.nominal_cost, iterations, deadline_hit, stopped, last, elapsed: start.elapsed() }
     }
 
     /// Drops the first control (executed) and repeats the last one at the end.

@@ -90,7 +90,10 @@ mod settings;
 
 pub use controller::{seed_of, IterationStats, Mppi, MppiStep};
 pub use cost::SceneCost;
-pub use settings::{CostWeights, GoalShape, MppiSettings, SettingsError, MAX_HORIZON, MAX_SAMPLES, MAX_SAMPLE_STEPS};
+pub use settings::{
+    CostWeights, GoalShape, MppiSettings, SettingsError, MAX_CALL_STEPS, MAX_HORIZON, MAX_ITERATIONS, MAX_SAMPLES,
+    MAX_SAMPLE_STEPS,
+};
 
 #[cfg(test)]
 mod tests;

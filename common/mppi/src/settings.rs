@@ -8,6 +8,10 @@ pub const MAX_HORIZON: usize = 10_000;
 pub const MAX_SAMPLES: usize = 1 << 20;
 /// Most (sample, step) pairs per iteration accepted: the perturbations are stored.
 pub const MAX_SAMPLE_STEPS: usize = 1 << 24;
+/// The most iterations of one call.
+pub const MAX_ITERATIONS: usize = 100_000;
+/// The most rollout steps (iterations × samples × horizon) of one call: about ten seconds.
+pub const MAX_CALL_STEPS: u64 = 1 << 30;
 
 /// How the goal distance d enters the running and terminal goal terms.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -325,8 +329,22 @@ impl MppiSettings {
             ));
         }
         positive("dt", self.dt, "the step duration (s) must be finite and > 0")?;
-        if self.iterations == 0 {
-            return Err(SettingsError::new("iterations", "0: at least one iteration per call"));
+        if self.iterations == 0 || self.iterations > MAX_ITERATIONS {
+            return Err(SettingsError::new(
+                "iterations",
+                format!("{}: from 1 to {MAX_ITERATIONS} iterations per call", self.iterations),
+            ));
+        }
+        let steps = (self.iterations as f64) * (self.samples as f64) * (self.horizon as f64);
+        if steps > MAX_CALL_STEPS as f64 {
+            return Err(SettingsError::new(
+                "iterations",
+                format!(
+                    "{} iterations x {} samples x {} steps = {steps:e} rollout steps per call exceeds \
+                     {MAX_CALL_STEPS:e}: one control would take minutes",
+                    self.iterations, self.samples, self.horizon
+                ),
+            ));
         }
         non_negative("control_cost", self.control_cost)?;
         let c = &self.cost;

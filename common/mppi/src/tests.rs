@@ -196,6 +196,39 @@ fn a_deadline_stops_between_iterations_but_one_always_runs() {
 }
 
 #[test]
+fn a_stop_request_ends_a_long_call_after_the_iteration_in_flight() {
+    let scene = di_scene();
+    let mut settings = MppiSettings::double_integrator(1.0);
+    settings.iterations = MAX_ITERATIONS;
+    let mut mppi = Mppi::new(di_of(&scene), &scene, settings).unwrap();
+    let x0 = scene.start_state::<6>();
+    let stop = std::sync::atomic::AtomicBool::new(true);
+    let step = mppi.control_until(&x0, 0, None, &stop);
+    assert_eq!((step.iterations, step.stopped, step.deadline_hit), (1, true, false));
+    stop.store(false, std::sync::atomic::Ordering::Relaxed);
+    let step = std::thread::scope(|s| {
+        let h = s.spawn(|| mppi.control_until(&x0, 1, None, &stop));
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        h.join().unwrap()
+    });
+    assert!(step.stopped && step.iterations < MAX_ITERATIONS, "{step:?}");
+}
+
+#[test]
+fn iteration_counts_that_cannot_fit_a_call_are_refused() {
+    let mut settings = MppiSettings::double_integrator(1.0);
+    settings.iterations = 1_000_000_000_000;
+    let e = settings.validate().unwrap_err();
+    assert_eq!(e.field, "iterations");
+    settings.iterations = MAX_ITERATIONS;
+    settings.samples = MAX_SAMPLES;
+    settings.horizon = 16;
+    let e = settings.validate().unwrap_err();
+    assert!(e.field == "iterations" && e.reason.contains("rollout steps per call"), "{e:?}");
+}
+
+#[test]
 fn a_non_finite_state_leaves_the_sequence_and_gives_a_bounded_control() {
     let scene = car_scene();
     let car = car_of(&scene);

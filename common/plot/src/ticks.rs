@@ -6,10 +6,16 @@ pub fn nice_ticks(lo: f64, hi: f64, target: usize) -> Vec<f64> {
         return vec![lo];
     }
     let step = nice_step((hi - lo) / target.max(1) as f64);
-    let first = (lo / step).ceil() as i64;
-    let last = (hi / step).floor() as i64;
-    (first..=last).map(|k| k as f64 * step).collect()
+    let (first, last) = ((lo / step).ceil(), (hi / step).floor());
+    // A span no step can divide (subnormal, or past f64's range): its two ends only.
+    if !(step.is_finite() && step > 0.0 && first.is_finite() && last.is_finite()) || last - first > MAX_TICKS {
+        return vec![lo, hi];
+    }
+    (first as i64..=last as i64).map(|k| k as f64 * step).collect()
 }
+
+/// The most ticks [`nice_ticks`] gives whatever it is asked.
+const MAX_TICKS: f64 = 1000.0;
 
 /// The tick step of [`nice_ticks`] for a raw step.
 fn nice_step(raw: f64) -> f64 {
@@ -77,6 +83,15 @@ mod tests {
         assert_eq!(nice_ticks(1.0, 1.0, 5), vec![1.0]);
         assert_eq!(log_ticks(0.001, 0.1), vec![0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1]);
         assert_eq!(log_ticks(1.0, 1e4), vec![1.0, 10.0, 100.0, 1000.0, 10000.0]);
+    }
+
+    #[test]
+    fn spans_no_step_divides_give_their_ends() {
+        assert_eq!(nice_ticks(0.0, 5e-324, 6), vec![0.0, 5e-324]);
+        assert_eq!(nice_ticks(-f64::MAX, f64::MAX, 6), vec![-f64::MAX, f64::MAX]);
+        assert_eq!(nice_ticks(0.0, 1.0, usize::MAX), vec![0.0, 1.0]);
+        assert!(!log_ticks(5e-324, 1e-300).is_empty());
+        assert_eq!(format_tick(5e-324, 5e-324), "5e-324");
     }
 
     #[test]

@@ -411,6 +411,20 @@ fn mppi_settings_of(f: &ScenarioFile, scene: &Scene, path: &Path) -> Result<aura
         m.iterations = o.iterations.unwrap_or(m.iterations);
     }
     m.validate().map_err(|e| ScenarioError::new(path, format!("mppi.{}", e.field), e.reason))?;
+    // Lockstep runs every iteration of a cycle: even at 1 ns a rollout step they must fit
+    // in the run's wall limit.
+    let call_s = m.iterations as f64 * m.samples as f64 * m.horizon as f64 * MIN_ROLLOUT_STEP_S;
+    if f.clock == ClockMode::Lockstep && call_s > f.max_wall_s {
+        return Err(ScenarioError::new(
+            path,
+            "mppi.iterations",
+            format!(
+                "{} iterations × {} samples × {} steps take at least {call_s:.3e} s a cycle ({MIN_ROLLOUT_STEP_S:e} s \
+                 a rollout step), longer than the whole run (max_wall_s = {})",
+                m.iterations, m.samples, m.horizon, f.max_wall_s
+            ),
+        ));
+    }
     if m.sigma.len() != nu {
         return Err(ScenarioError::new(
             path,
@@ -432,7 +446,7 @@ fn absolute(base: &Path, p: &Path) -> PathBuf {
 
 /// The longest time any field may give (seconds): about 11.6 days, far beyond any run, and
 /// small enough that every deadline and `Duration` built from it stays representable.
-pub const MAX_SECONDS: f64 = 1e6;
+pub const MAX_SECONDS: f64 = aura_model::number::MAX_SECONDS;
 
 /// The shortest health timeout: four heartbeat periods (modules beat every 250 ms).
 pub const MIN_HEALTH_TIMEOUT_S: f64 = 1.0;
@@ -446,6 +460,8 @@ pub const MAX_OPTIMISER_ROLLOUTS: f64 = 1e8;
 /// ~11 ns), so that only budgets no machine can meet are refused.
 pub const MIN_ITERATION_S: f64 = 1e-6;
 pub const MIN_OBSTACLE_TEST_S: f64 = 1e-9;
+/// The least one MPPI rollout step may take, on any machine.
+pub const MIN_ROLLOUT_STEP_S: f64 = 1e-9;
 
 /// What one tree node costs the replanner with its indices (aura-model's measured figure).
 pub const BYTES_PER_TREE_NODE: f64 = aura_model::scene::BYTES_PER_TREE_NODE as f64;
@@ -823,6 +839,28 @@ fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> {
             }
         }
     }
+    if f.clock == ClockMode::Realtime {
+        // The offline rounds and a restart plan block the run: each must fit in its wall limit,
+        // or the run would plan past the limit it was given.
+        let offline_wall = f.offline.seconds * f.time_scale;
+        let rounds_wall = offline_wall * (f64::from(f.offline.retries) + 1.0);
+        for (field, wall_s, what) in [
+            ("offline.seconds", offline_wall, "one offline round"),
+            ("offline.retries", rounds_wall, "the offline rounds (retries + 1)"),
+            ("replan.restart_seconds", f.replan.restart_seconds * f.time_scale, "one restart plan"),
+        ] {
+            if wall_s > f.max_wall_s {
+                return e(
+                    field,
+                    format!(
+                        "{what} would take {wall_s} s of wall time (× time_scale {}), longer than the whole run \
+                         (max_wall_s = {})",
+                        f.time_scale, f.max_wall_s
+                    ),
+                );
+            }
+        }
+    }
     // The n-th restart waits backoff_ms × 2^n: the last one must stay a sane time.
     let last_backoff = s.backoff_ms as f64 / 1e3 * 2f64.powf(s.max_restarts as f64);
     if last_backoff > MAX_SECONDS {
@@ -1051,5 +1089,32 @@ mod tests {
         }
         // The same budget in lockstep, where budgets are iteration counts, is accepted.
         assert!(edited(&[("seconds", "seconds = 1e6")]).is_ok());
+    }
+
+    #[test]
+    fn realtime_offline_and_restart_budgets_must_fit_the_wall_limit() {
+        let realtime = [("clock", "clock = \"realtime\""), ("max_wall_s", "max_wall_s = 10.0")];
+        for (key, line, field) in [
+            ("seconds", "seconds = 1e5", "offline.seconds"),
+            ("seconds", "seconds = 4.0", "offline.retries"),
+            ("restart_seconds", "restart_seconds = 11.0", "replan.restart_seconds"),
+        ] {
+            let mut edits = realtime.to_vec();
+            edits.extend([("time_scale", "time_scale = 1.0"), ("seconds", "seconds = 1.0"), (key, line)]);
+            let e = edited(&edits).unwrap_err();
+            assert_eq!(e.field, field, "{line}: {e}");
+            assert!(e.reason.contains("longer than the whole run (max_wall_s = 10)"), "{e}");
+        }
+    }
+
+    #[test]
+    fn lockstep_mppi_iterations_must_fit_the_wall_limit() {
+        let mppi = ("strategy", "strategy = \"mppi\"");
+        for n in ["1000000000000", "2000000"] {
+            let e = edited(&[mppi, ("max_wall_s", "max_wall_s = 5.0"), ("x", &format!("[mppi]\niterations = {n}"))])
+                .unwrap_err();
+            assert_eq!(e.field, "mppi.iterations", "{n}: {e}");
+        }
+        assert!(edited(&[mppi, ("x", "[mppi]\niterations = 3")]).is_ok());
     }
 }

@@ -17,16 +17,17 @@ pub struct OptimiserBenchArgs {
     #[arg(long, default_value = "runs/bench_optimiser")]
     pub out: PathBuf,
     /// Batch sizes b.
-    #[arg(long, value_delimiter = ',', default_value = "1000,5000,20000,40000")]
+    #[arg(long, value_delimiter = ',', default_value = "1000,5000,20000,40000",
+        value_parser = crate::flags::count(1, 1_000_000))]
     pub samples: Vec<usize>,
     /// Thread counts, each its own rayon pool.
-    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    #[arg(long, value_delimiter = ',', default_value = "1,2", value_parser = crate::flags::count(1, 1024))]
     pub threads: Vec<usize>,
     /// Timed repetitions per (b, threads); the median is reported.
-    #[arg(long, default_value_t = 21)]
+    #[arg(long, default_value_t = 21, value_parser = crate::flags::count(1, 10_000))]
     pub repetitions: usize,
     /// Adam steps per row.
-    #[arg(long, default_value_t = 25)]
+    #[arg(long, default_value_t = 25, value_parser = crate::flags::count(1, 100_000))]
     pub iterations: usize,
     /// Scene giving the system, its parameters and the sampling σ (its noise σ); any
     /// registered system.
@@ -210,7 +211,11 @@ fn markdown(a: &OptimiserBenchArgs, table: &[Cell], load_before: &str) -> String
         let verdict = if best <= GOAL_MS { "met" } else { "missed" };
         let _ = writeln!(m, "Goal b = 5000 within {GOAL_MS} ms: {verdict} (best median {best:.2} ms).");
     }
-    let _ = writeln!(m, "Command: `{}`", std::env::args().collect::<Vec<_>>().join(" "));
+    let _ = writeln!(
+        m,
+        "Command: `{}`",
+        std::env::args_os().map(|a| a.to_string_lossy().into_owned()).collect::<Vec<_>>().join(" ")
+    );
     let _ = writeln!(
         m,
         "{} timed repetitions per cell after 2 warm-up rounds, interleaved; one call = sampling + optimisation.",

@@ -16,13 +16,13 @@ pub struct PlannerBenchArgs {
     #[arg(long, num_args = 1..)]
     pub scenes: Vec<PathBuf>,
     /// Seeds per planner and scene (seeds 1..=N).
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = 8, value_parser = crate::flags::count_u64(1, 10_000))]
     pub seeds: u64,
     /// Seconds per run.
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = 20.0, value_parser = crate::flags::seconds)]
     pub time: f64,
     /// Batch size of the parallel SST variant (64 measured best on 2 cores, both scenes).
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = 64, value_parser = crate::flags::count(1, 100_000))]
     pub batch: usize,
     /// Which of our planners to run (default: all): sst, sst-parallel, ao-rrt, ao-est.
     #[arg(long, num_args = 1.., value_parser = ["sst", "sst-parallel", "ao-rrt", "ao-est"])]
@@ -79,6 +79,7 @@ pub fn run(args: PlannerBenchArgs) -> Result<ExitCode> {
     let mut raw = std::fs::File::create(&raw_path).with_context(|| format!("cannot write {}", raw_path.display()))?;
     let per_scene = variants.len() as u64 + u64::from(args.ompl.is_some());
     let total = scenes.len() as u64 * per_scene * args.seeds;
+    crate::flags::fits_one_command("--time", args.time, total)?;
     let bar = runs_bar(total);
     let mut rows = Vec::new();
     for path in &scenes {

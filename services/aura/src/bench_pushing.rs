@@ -17,13 +17,13 @@ pub struct PushingBenchArgs {
     #[arg(long, default_value = "config/models/pushing/mlp.json")]
     model: PathBuf,
     /// Samples per step (b).
-    #[arg(long, default_value_t = 5000)]
+    #[arg(long, default_value_t = 5000, value_parser = crate::flags::count(1, 1_000_000))]
     samples: usize,
     /// Adam steps per interval.
-    #[arg(long, default_value_t = 25)]
+    #[arg(long, default_value_t = 25, value_parser = crate::flags::count(1, 100_000))]
     steps: usize,
     /// Repeats; the median is reported.
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 5, value_parser = crate::flags::count(1, 10_000))]
     repeats: usize,
 }
 

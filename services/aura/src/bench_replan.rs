@@ -66,16 +66,16 @@ pub struct ReplanBenchArgs {
     #[arg(long, num_args = 1.., default_values_t = [PlannerKind::Sst])]
     pub planners: Vec<PlannerKind>,
     /// Seed of every planner and of the largest-child tie breaks.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = crate::flags::seed())]
     pub seed: u64,
     /// Replanning cycles in the session (each re-roots where the tree has a next root).
-    #[arg(long, default_value_t = 500)]
+    #[arg(long, default_value_t = 500, value_parser = crate::flags::count_u64(1, 1_000_000))]
     pub reroots: u64,
     /// Search iterations per cycle (the shipped scenario's lockstep budget, replan.iterations).
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = 300, value_parser = crate::flags::count_u64(1, crate::flags::MAX_COUNT))]
     pub iterations: u64,
     /// Iterations of the offline phase before the first cycle (offline.iterations).
-    #[arg(long, default_value_t = 20_000)]
+    #[arg(long, default_value_t = 20_000, value_parser = crate::flags::count_u64(1, crate::flags::MAX_COUNT))]
     pub offline: u64,
     /// Where the per-cycle CSVs and the table go.
     #[arg(long, default_value = "results/bench_replan")]

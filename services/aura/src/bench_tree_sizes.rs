@@ -4,7 +4,7 @@
 //! iteration belongs to bin N when the tree held N to 2N − 1 nodes as it started.
 use crate::bench_planners::{fmt, median_with_failures, runs_bar, SHIPPED_SCENES};
 use anyhow::{Context, Result};
-use aura_model::{Scene, System, SystemVisitor};
+use aura_model::{number, Scene, System, SystemVisitor};
 use aura_planning::{build, Budget, PlannerKind, PlannerSettings, Problem};
 use clap::Args;
 use indicatif::ProgressBar;
@@ -45,14 +45,15 @@ pub struct TreeSizeBenchArgs {
     #[arg(long, num_args = 1..)]
     pub planners: Vec<PlannerKind>,
     /// Seeds per planner and scene (seeds 1..=N).
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = 8, value_parser = crate::flags::count_u64(1, 10_000))]
     pub seeds: u64,
     /// Tree sizes N to report; each averages the iterations started at N to 2N − 1 nodes.
     /// The largest is the reference of the ratios.
-    #[arg(long, num_args = 1.., default_values_t = [10, 100, 1_000, 100_000])]
+    #[arg(long, num_args = 1.., default_values_t = [10, 100, 1_000, 100_000],
+        value_parser = crate::flags::count(1, aura_model::scene::MAX_TREE_NODES / 2))]
     pub sizes: Vec<usize>,
     /// Time cap of one run (s): it stops there even if the tree is still small.
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = 60.0, value_parser = crate::flags::seconds)]
     pub max_seconds: f64,
     /// Where the raw results and the table go.
     #[arg(long, default_value = "results/bench_tree_sizes")]
@@ -61,7 +62,8 @@ pub struct TreeSizeBenchArgs {
 
 pub fn run(mut args: TreeSizeBenchArgs) -> Result<ExitCode> {
     anyhow::ensure!(args.seeds >= 1, "--seeds must be at least 1");
-    anyhow::ensure!(args.max_seconds.is_finite() && args.max_seconds > 0.0, "--max-seconds must be positive");
+    let cap = number::named("--max-seconds", number::seconds(args.max_seconds, number::MAX_SECONDS))
+        .map_err(anyhow::Error::msg)?;
     anyhow::ensure!(!args.sizes.is_empty() && !args.sizes.contains(&0), "--sizes must be positive");
     args.sizes.sort_unstable();
     args.sizes.dedup();
@@ -74,7 +76,9 @@ pub fn run(mut args: TreeSizeBenchArgs) -> Result<ExitCode> {
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let raw_path = args.out.join("raw.jsonl");
     let mut raw = std::fs::File::create(&raw_path).with_context(|| format!("cannot write {}", raw_path.display()))?;
-    let bar = runs_bar(args.scenes.len() as u64 * args.planners.len() as u64 * args.seeds);
+    let runs = args.scenes.len() as u64 * args.planners.len() as u64 * args.seeds;
+    crate::flags::fits_one_command("--max-seconds", args.max_seconds, runs)?;
+    let bar = runs_bar(runs);
     let mut rows = Vec::new();
     for path in &args.scenes {
         let scene = Scene::load(path)?;
@@ -82,7 +86,7 @@ pub fn run(mut args: TreeSizeBenchArgs) -> Result<ExitCode> {
         for seed in 1..=args.seeds {
             for (i, &kind) in args.planners.iter().enumerate() {
                 let label = format!("{} {kind} seed {seed}", scene.name);
-                let r = scene.visit(OneRun { kind, seed, args: &args, bar: &bar, label: &label });
+                let r = scene.visit(OneRun { kind, seed, cap, args: &args, bar: &bar, label: &label });
                 let line = serde_json::json!({"scene": scene.name, "planner": kind.name(), "seed": seed,
                     "max_seconds": args.max_seconds, "run": r});
                 writeln!(raw, "{line}")?;
@@ -126,6 +130,8 @@ struct SizedRun {
 struct OneRun<'a> {
     kind: PlannerKind,
     seed: u64,
+    /// --max-seconds.
+    cap: Duration,
     args: &'a TreeSizeBenchArgs,
     bar: &'a ProgressBar,
     label: &'a str,
@@ -138,7 +144,7 @@ impl SystemVisitor for OneRun<'_> {
         let settings = PlannerSettings { seed: self.seed, ..Default::default() };
         let mut p = build(self.kind, Problem::from_scene(system, scene), settings);
         let stop_at = 2 * sizes[sizes.len() - 1];
-        let cap = Duration::from_secs_f64(self.args.max_seconds);
+        let cap = self.cap;
         let mut totals = vec![(0u64, Duration::ZERO); sizes.len()];
         let (mut iterations, mut tree_max, mut capped) = (0u64, 0usize, false);
         self.bar.set_message(self.label.to_string());

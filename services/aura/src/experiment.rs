@@ -46,9 +46,10 @@ pub struct TrackingArgs {
     /// The system (its example scene unless --scene is given).
     #[arg(long, value_parser = system_parser())]
     pub system: &'static SystemInfo,
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, value_parser = crate::flags::trials())]
     pub trials: usize,
-    #[arg(long, default_value_t = 0)]
+    /// Trial i runs with seed SEED + i.
+    #[arg(long, default_value_t = 0, value_parser = crate::flags::seed())]
     pub seed: u64,
     /// Output directory (created if missing).
     #[arg(long)]
@@ -62,19 +63,19 @@ pub struct TrackingArgs {
     #[arg(long, value_parser = ["gaussian", "mujoco"], default_value = "gaussian")]
     pub environment: String,
     /// b: states sampled around each predicted state.
-    #[arg(long, default_value_t = 5000)]
+    #[arg(long, default_value_t = 5000, value_parser = crate::flags::count(1, 1_000_000))]
     pub samples: usize,
     /// Adam steps per (sample, child) row.
-    #[arg(long, default_value_t = 25)]
+    #[arg(long, default_value_t = 25, value_parser = crate::flags::count(1, 100_000))]
     pub iterations: usize,
     /// Adam's learning rate.
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = 0.05, value_parser = crate::flags::factor)]
     pub lr: f64,
     /// Controls per reference trajectory.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = crate::flags::count(1, 10_000))]
     pub steps: usize,
     /// Sampling σ around the prediction as a multiple of the scene's noise σ.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = crate::flags::factor)]
     pub sample_sigma_scale: f64,
 }
 

@@ -11,10 +11,10 @@ use std::process::ExitCode;
 pub struct HarnessArgs {
     /// Trials per cell (default: cost 3, wall-time 5, hyperparameters 3; with --paper 50,
     /// 50, 10).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::flags::trials())]
     pub trials: Option<usize>,
     /// Trial i of every cell runs with seed SEED + i (the strategies' trials are paired).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = crate::flags::seed())]
     pub seed: u64,
     /// The experiment directory (default results/NAME). Running the same command again
     /// resumes: finished trials are kept and not run again.
@@ -23,7 +23,7 @@ pub struct HarnessArgs {
     /// Wall seconds per plant second (default: the shipped scenarios' own 4× clock, at which
     /// results/ was measured). Every budget is in plant seconds and scales alike; times are
     /// reported in plant seconds.
-    #[arg(long, default_value_t = 0.25)]
+    #[arg(long, default_value_t = 0.25, value_parser = crate::flags::factor)]
     pub time_scale: f64,
     /// The paper's sweep points and trial counts (hours on 2 cores).
     #[arg(long)]
@@ -39,10 +39,10 @@ pub struct HarnessArgs {
     #[arg(long = "strategy")]
     pub strategies: Vec<String>,
     /// Replace the T_init values (seconds, comma-separated).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', value_parser = crate::flags::seconds)]
     pub t_init: Option<Vec<f64>>,
     /// Replace the Δt values of the hyperparameter grid (seconds, comma-separated).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', value_parser = crate::flags::seconds)]
     pub dt: Option<Vec<f64>>,
     /// The folder of the base scenarios (default config/scenarios).
     #[arg(long)]

@@ -7,7 +7,7 @@
 use anyhow::{Context, Result};
 use clap::Args;
 use std::os::unix::process::CommandExt;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Debug, Args)]
@@ -29,7 +29,9 @@ pub fn run(args: LaunchArgs) -> Result<ExitCode> {
     let exe = std::env::current_exe().context("cannot find the aura executable")?;
     let supervisor = exe.with_file_name("aura-supervisor");
     let mut cmd = std::process::Command::new(&supervisor);
-    cmd.arg(&args.scenario);
+    // As an absolute path: a scenario named like a flag (`aura launch -- --help`) stays a
+    // path for the supervisor, whose own parser has no `--`.
+    cmd.arg(std::path::absolute(&args.scenario).unwrap_or_else(|_| Path::new(".").join(&args.scenario)));
     if let Some(out) = &args.out {
         cmd.arg("--out").arg(out);
     }

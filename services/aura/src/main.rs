@@ -12,6 +12,7 @@ mod bench_replan;
 mod bench_tree_sizes;
 mod experiment;
 mod experiment_harness;
+mod flags;
 mod launch;
 mod plan;
 mod plan_svg;

@@ -130,7 +130,7 @@ pub fn run(args: TraceArgs) -> Result<ExitCode> {
     }
     for dir in &args.run_dirs {
         let path = dir.join("cycles.csv");
-        let csv = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+        let csv = aura_model::open::read_text(&path, aura_model::open::MAX_RECORD_BYTES)?;
         for (k, v) in durations(&csv).with_context(|| path.display().to_string())? {
             groups.entry(k).or_default().extend(v);
         }

@@ -26,17 +26,17 @@ pub struct PushingArgs {
     /// (`training_curve.svg`) are written beside them.
     #[arg(long, default_value = "config/models/pushing/mlp.json")]
     out: PathBuf,
-    #[arg(long, default_value_t = TrainSettings::default().epochs)]
+    #[arg(long, default_value_t = TrainSettings::default().epochs, value_parser = crate::flags::count(1, 1_000_000))]
     epochs: usize,
-    #[arg(long, default_value_t = TrainSettings::default().batch)]
+    #[arg(long, default_value_t = TrainSettings::default().batch, value_parser = crate::flags::count(1, 1_000_000))]
     batch: usize,
-    #[arg(long, default_value_t = TrainSettings::default().learning_rate)]
+    #[arg(long, default_value_t = TrainSettings::default().learning_rate, value_parser = crate::flags::factor)]
     lr: f64,
     /// The share of pushes held out for validation.
     #[arg(long, default_value_t = TrainSettings::default().validation_fraction)]
     validation: f64,
     /// Seeds the split, the initial weights and the minibatch order.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = crate::flags::seed())]
     seed: u64,
 }
 

@@ -24,6 +24,7 @@ pub use cells::Cell;
 pub use record::TrialRow;
 pub use summarise::{Check, SummaryRow};
 
+use aura_model::{number, open};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -126,15 +127,14 @@ pub struct HarnessSummary {
 }
 
 fn check_config(c: &HarnessConfig) -> Result<(), HarnessError> {
-    if c.trials == 0 || c.trials > 10_000 {
-        return Err(HarnessError::Config(format!("--trials must be 1..=10000, got {}", c.trials)));
-    }
+    number::named("--trials", number::count(c.trials as u64, 1, number::MAX_TRIALS)).map_err(HarnessError::Config)?;
+    number::named("--seed", number::seed_range(c.seed, c.trials as u64)).map_err(HarnessError::Config)?;
     if !(c.time_scale.is_finite() && c.time_scale > 0.0 && c.time_scale <= 10.0) {
         return Err(HarnessError::Config(format!("--time-scale must be in (0, 10], got {}", c.time_scale)));
     }
     for (name, list) in [("--t-init", &c.t_init), ("--dt", &c.dt)] {
         if let Some(v) = list {
-            if v.is_empty() || v.iter().any(|x| !(x.is_finite() && *x > 0.0 && *x <= 1e4)) {
+            if v.is_empty() || v.iter().any(|x| number::seconds(*x, 1e4).is_err()) {
                 return Err(HarnessError::Config(format!("{name} must be values in (0, 10000] s, got {v:?}")));
             }
         }
@@ -171,7 +171,8 @@ fn manifest(c: &HarnessConfig, cells: &[Cell]) -> Result<(), HarnessError> {
         scenarios: std::path::absolute(&c.scenarios).unwrap_or_else(|_| c.scenarios.clone()),
         cells: cells.to_vec(),
     };
-    if let Ok(text) = std::fs::read_to_string(&path) {
+    let old = open::read_text_if_any(&path, open::MAX_CONFIG_BYTES).map_err(|e| HarnessError::Config(e.to_string()))?;
+    if let Some(text) = old {
         let old: Manifest = serde_json::from_str(&text)
             .map_err(|e| HarnessError::Config(format!("{}: not the harness's file ({e})", path.display())))?;
         let differs = [
@@ -246,7 +247,7 @@ pub fn summarise_dir(dir: &Path, experiment: Experiment) -> Result<(Vec<SummaryR
 /// experiment).
 pub fn summarise_existing(dir: &Path) -> Result<(Experiment, Vec<SummaryRow>, Vec<Check>), HarnessError> {
     let path = dir.join("experiment.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| HarnessError::Io { path: path.clone(), source: e })?;
+    let text = open::read_text(&path, open::MAX_CONFIG_BYTES).map_err(|e| HarnessError::Config(e.to_string()))?;
     let m: Manifest = serde_json::from_str(&text)
         .map_err(|e| HarnessError::Config(format!("{}: not the harness's file ({e})", path.display())))?;
     let (rows, checks) = summarise_dir(dir, m.experiment)?;

@@ -86,7 +86,8 @@ fn settings_of(dir: &Path, trials: &[TrialRow]) -> serde_json::Value {
 
 fn scenario_settings(dir: &Path, t: &TrialRow) -> serde_json::Value {
     let scenario = dir.join(&t.run_dir).join("scenario.toml");
-    let Some(table) = std::fs::read_to_string(&scenario).ok().and_then(|s| s.parse::<toml::Table>().ok()) else {
+    let text = aura_model::open::read_text(&scenario, aura_model::open::MAX_CONFIG_BYTES);
+    let Some(table) = text.ok().and_then(|s| s.parse::<toml::Table>().ok()) else {
         return serde_json::Value::Null;
     };
     let get = |a: &str, b: &str| table.get(a).and_then(|v| v.get(b)).cloned();
@@ -253,4 +254,30 @@ fn heat_picture(rows: &[SummaryRow]) -> String {
     )
     .with_value_label("plant s")
     .to_svg(720.0, 480.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::harness::record::sample_row;
+    use crate::harness::summarise;
+
+    #[test]
+    fn costs_at_zero_and_the_smallest_subnormal_are_drawn() {
+        let dir = std::env::temp_dir().join(format!("aura-harness-tiny-costs-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for e in [Experiment::Cost, Experiment::WallTime, Experiment::Hyperparameters] {
+            let mut trials = Vec::new();
+            for (i, (cost, time)) in [(0.0, 0.0), (5e-324, 5e-324), (0.0, 5e-324)].into_iter().enumerate() {
+                let mut r = sample_row("c", "aura", i, cost, time, true);
+                r.experiment = e.name().into();
+                r.first_plan_cost = cost;
+                trials.push(r);
+            }
+            let rows = summarise::rows(&trials);
+            let checks = summarise::checks(e.name(), &rows);
+            write_all(&dir, e, &trials, &rows, &checks).unwrap();
+        }
+        std::fs::remove_dir_all(dir).unwrap();
+    }
 }

@@ -218,13 +218,13 @@ fn split(line: &str) -> Result<Vec<String>, String> {
 }
 
 /// The rows of DIR/trials.csv (none if it does not exist). A last line cut short by an
-/// interruption is dropped (its trial runs again); any other bad line is an error.
+/// interruption is dropped (its trial runs again); any other bad line is an error. A trial
+/// written twice with the same results counts once (with a warning naming the lines); twice
+/// with different results is an error.
 pub fn read(path: &Path) -> Result<Vec<TrialRow>, HarnessError> {
-    let text = match std::fs::read_to_string(path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
-        Err(e) => return Err(HarnessError::Io { path: path.to_path_buf(), source: e }),
-    };
+    let text = aura_model::open::read_text_if_any(path, aura_model::open::MAX_RECORD_BYTES)
+        .map_err(|e| HarnessError::Config(e.to_string()))?;
+    let Some(text) = text else { return Ok(Vec::new()) };
     // Every row is written with its newline and synced: a last line without one was cut
     // short by a kill (it may still parse, with a truncated run_dir), and is dropped.
     let mut lines: Vec<&str> = text.split('\n').collect();
@@ -239,11 +239,39 @@ pub fn read(path: &Path) -> Result<Vec<TrialRow>, HarnessError> {
             )))
         }
     }
-    let mut rows = Vec::new();
+    let mut rows: Vec<TrialRow> = Vec::new();
+    // (experiment, cell, trial) → the line and the index of its row.
+    let mut seen: std::collections::HashMap<(String, String, usize), (usize, usize)> = Default::default();
     for (i, line) in lines.iter().enumerate().skip(1) {
-        match TrialRow::from_csv(line) {
-            Ok(r) => rows.push(r),
-            Err(why) => return Err(HarnessError::Config(format!("{} line {}: {why}", path.display(), i + 1))),
+        let r = TrialRow::from_csv(line)
+            .map_err(|why| HarnessError::Config(format!("{} line {}: {why}", path.display(), i + 1)))?;
+        let key = (r.experiment.clone(), r.cell.clone(), r.trial);
+        match seen.get(&key) {
+            None => {
+                seen.insert(key, (i + 1, rows.len()));
+                rows.push(r);
+            }
+            // Compared as written: NaN costs are equal text.
+            Some(&(first, at)) if rows[at].to_csv() == r.to_csv() => {
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "warning: {} line {}: trial {} of cell {} repeats line {first}: counted once",
+                    path.display(),
+                    i + 1,
+                    r.trial,
+                    r.cell
+                );
+            }
+            Some(&(first, _)) => {
+                return Err(HarnessError::Config(format!(
+                    "{} line {}: trial {} of cell {} is also on line {first}, with other results: remove the \
+                     wrong one",
+                    path.display(),
+                    i + 1,
+                    r.trial,
+                    r.cell
+                )))
+            }
         }
     }
     Ok(rows)
@@ -330,6 +358,45 @@ mod tests {
         std::fs::write(&path, broken).unwrap();
         let e = read(&path).unwrap_err().to_string();
         assert!(e.contains("line 2") && e.contains("maybe"), "{e}");
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    /// A fresh directory and the path of its trials.csv.
+    fn scratch_csv(tag: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+        let dir = std::env::temp_dir().join(format!("aura-harness-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("trials.csv");
+        (dir, path)
+    }
+
+    #[test]
+    fn a_repeated_trial_counts_once_and_a_conflicting_one_is_refused() {
+        let (dir, path) = scratch_csv("dup");
+        let a = sample_row("c", "aura", 0, 1.0, 2.0, true);
+        let b = sample_row("c", "aura", 1, 1.0, 2.0, true);
+        rewrite(&path, &[a.clone(), b.clone(), a.clone()]).unwrap();
+        assert_eq!(read(&path).unwrap(), vec![a.clone(), b]);
+        let mut other = a.clone();
+        other.cost = 5.0;
+        rewrite(&path, &[a, other]).unwrap();
+        let e = read(&path).unwrap_err().to_string();
+        assert!(e.contains("line 3") && e.contains("also on line 2"), "{e}");
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn a_fifo_or_a_device_as_trials_csv_is_refused() {
+        let (dir, path) = scratch_csv("fifo");
+        assert!(std::process::Command::new("mkfifo").arg(&path).status().unwrap().success());
+        let (tx, rx) = std::sync::mpsc::channel();
+        let p = path.clone();
+        std::thread::spawn(move || tx.send(read(&p).map_err(|e| e.to_string())));
+        let e = rx.recv_timeout(std::time::Duration::from_secs(10)).expect("hung on a FIFO").unwrap_err();
+        assert!(e.contains("a FIFO") && e.contains("trials.csv"), "{e}");
+        std::fs::remove_file(&path).unwrap();
+        std::os::unix::fs::symlink("/dev/zero", &path).unwrap();
+        assert!(read(&path).unwrap_err().to_string().contains("a device"));
         std::fs::remove_dir_all(dir).unwrap();
     }
 }

@@ -14,7 +14,8 @@ const MAX_TASK_S: f64 = 300.0;
 /// The scenario of one trial: the base file with the cell's settings, realtime at the
 /// harness's time scale. Paths become absolute, so the file works from the trial's folder.
 pub fn scenario_text(base: &Path, cell: &Cell, seed: u64, time_scale: f64) -> Result<String, HarnessError> {
-    let text = std::fs::read_to_string(base).map_err(|e| HarnessError::Io { path: base.to_path_buf(), source: e })?;
+    let text = aura_model::open::read_text(base, aura_model::open::MAX_CONFIG_BYTES)
+        .map_err(|e| HarnessError::Config(e.to_string()))?;
     let mut t: toml::Table = text
         .parse()
         .map_err(|e: toml::de::Error| HarnessError::Config(format!("{}: {}", base.display(), e.message())))?;
@@ -32,7 +33,8 @@ pub fn scenario_text(base: &Path, cell: &Cell, seed: u64, time_scale: f64) -> Re
     t.insert("name".into(), cell.id().into());
     t.insert("planner".into(), cell.planner.clone().into());
     t.insert("strategy".into(), cell.strategy.clone().into());
-    t.insert("seed".into(), (seed as i64).into());
+    let seed = aura_model::number::named("seed", aura_model::number::toml_seed(seed)).map_err(HarnessError::Config)?;
+    t.insert("seed".into(), seed.into());
     t.insert("clock".into(), "realtime".into());
     t.insert("dt".into(), cell.dt_s.into());
     t.insert("time_scale".into(), time_scale.into());
@@ -113,8 +115,10 @@ pub fn run(c: &HarnessConfig, cell: &Cell, trial: usize, seed: u64) -> Result<Tr
         }
     }
     let summary_path = run_dir.join("summary.json");
-    let summary: serde_json::Value =
-        std::fs::read_to_string(&summary_path).ok().and_then(|t| serde_json::from_str(&t).ok()).ok_or_else(|| {
+    let summary: serde_json::Value = aura_model::open::read_text(&summary_path, aura_model::open::MAX_CONFIG_BYTES)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .ok_or_else(|| {
             HarnessError::Trial(format!("no readable {} (see {})", summary_path.display(), log_path.display()))
         })?;
     let rel = dir.strip_prefix(&c.out).unwrap_or(&dir).join("run");

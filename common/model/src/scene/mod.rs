@@ -41,43 +41,13 @@ pub const INDEX_GRID_BYTES: u64 = 320 << 20;
 pub const MAX_TREE_NODES: u64 = (MEMORY_BUDGET - INDEX_GRID_BYTES) / BYTES_PER_TREE_NODE;
 
 /// The most bytes of a scene or scenario file; longer files are refused before they are read.
-pub const MAX_FILE_BYTES: u64 = 16 << 20;
+pub const MAX_FILE_BYTES: u64 = crate::open::MAX_CONFIG_BYTES;
 
 /// Reads a configuration file as text: a regular file (not a directory, FIFO or device, which
-/// would block or never end) of at most [`MAX_FILE_BYTES`], in UTF-8. The error is the reason,
-/// without the path.
+/// would block or never end) of at most [`MAX_FILE_BYTES`], in UTF-8 ([`crate::open`]). The
+/// error is the reason, without the path.
 pub fn read_config_text(path: &Path) -> Result<String, String> {
-    use std::io::Read;
-    let kind = |m: &std::fs::Metadata| {
-        use std::os::unix::fs::FileTypeExt;
-        let t = m.file_type();
-        if t.is_dir() {
-            "a directory"
-        } else if t.is_fifo() {
-            "a FIFO"
-        } else if t.is_char_device() || t.is_block_device() {
-            "a device"
-        } else if t.is_socket() {
-            "a socket"
-        } else {
-            "not a file"
-        }
-    };
-    let meta = std::fs::metadata(path).map_err(|e| format!("cannot read the file: {e}"))?;
-    if !meta.is_file() {
-        return Err(format!("not a regular file ({})", kind(&meta)));
-    }
-    let too_long = |n: u64| format!("the file is larger than {} MiB ({n} bytes)", MAX_FILE_BYTES >> 20);
-    if meta.len() > MAX_FILE_BYTES {
-        return Err(too_long(meta.len()));
-    }
-    let file = std::fs::File::open(path).map_err(|e| format!("cannot read the file: {e}"))?;
-    let mut bytes = Vec::with_capacity(meta.len() as usize);
-    file.take(MAX_FILE_BYTES + 1).read_to_end(&mut bytes).map_err(|e| format!("cannot read the file: {e}"))?;
-    if bytes.len() as u64 > MAX_FILE_BYTES {
-        return Err(too_long(bytes.len() as u64));
-    }
-    String::from_utf8(bytes).map_err(|e| format!("cannot read the file: it is not UTF-8 text ({e})"))
+    crate::open::read_text(path, MAX_FILE_BYTES).map_err(|e| e.reason)
 }
 
 /// A scene that has passed validation.

@@ -55,9 +55,23 @@ pub fn take_existing(dir: &Path) -> Result<RunDir, RunDirError> {
     lock(dir, open_lock(dir).map_err(io)?)
 }
 
-/// The directory's lock file (user-only), created if missing, never truncated.
+/// The directory's lock file (user-only), created if missing, never truncated. Opened
+/// without following a link and without blocking (a FIFO there would hang a plain open);
+/// anything but a regular file is refused.
 fn open_lock(dir: &Path) -> std::io::Result<File> {
-    std::fs::OpenOptions::new().create(true).truncate(false).write(true).mode(0o600).open(dir.join(LOCK))
+    let path = dir.join(LOCK);
+    let f = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .mode(0o600)
+        .custom_flags(libc::O_NONBLOCK | libc::O_NOFOLLOW | libc::O_NOCTTY)
+        .open(&path)
+        .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
+    if !f.metadata()?.is_file() {
+        return Err(std::io::Error::other(format!("{}: not a regular file", path.display())));
+    }
+    Ok(f)
 }
 
 fn lock(dir: &Path, file: File) -> Result<RunDir, RunDirError> {
@@ -125,6 +139,22 @@ mod tests {
         assert!(run_files(&dir).is_empty());
         assert!(dir.join("notes.txt").exists(), "only run files are removed");
         drop(again);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_fifo_or_a_link_as_the_lock_file_is_refused_without_hanging() {
+        let dir = scratch("fifo");
+        std::fs::create_dir_all(&dir).unwrap();
+        assert!(std::process::Command::new("mkfifo").arg(dir.join(LOCK)).status().unwrap().success());
+        let (tx, rx) = std::sync::mpsc::channel();
+        let d = dir.clone();
+        std::thread::spawn(move || tx.send(take(&d, false).map(drop).map_err(|e| e.to_string())));
+        let e = rx.recv_timeout(std::time::Duration::from_secs(10)).expect("hung on a FIFO").unwrap_err();
+        assert!(e.contains(LOCK), "{e}");
+        std::fs::remove_file(dir.join(LOCK)).unwrap();
+        std::os::unix::fs::symlink("/dev/null", dir.join(LOCK)).unwrap();
+        assert!(take_existing(&dir).is_err(), "a link is not followed");
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
