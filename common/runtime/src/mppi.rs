@@ -7,8 +7,9 @@
 //! 1. computes the control with [`aura_mppi::Mppi::control`] from the latest observed
 //!    state (cycle 1: the scene's start), cycle seed `seed ⊕ k`; deadline: realtime
 //!    `optimise.fraction × dt × time_scale` of wall time from the start of the
-//!    computation (iterations up to `[mppi] iterations`), lockstep none (exactly the
-//!    settings' iterations: deterministic);
+//!    computation (iterations up to `[mppi] iterations`), lockstep the run's wall limit
+//!    only (exactly the settings' iterations unless that limit comes first); a stop order or
+//!    SIGTERM ends the iterations after the one in flight;
 //! 2. publishes command k (apply, Δt, expected = Γ(x, u), the MPPI nominal next state;
 //!    realtime: the cycle's slot on the absolute schedule and the executor's deadline, as
 //!    the synchroniser does) and a work report (`cycles.csv`: module `synchroniser`,
@@ -130,15 +131,23 @@ impl service::SystemBody for Job {
 
         // Computes and publishes cycle k's command from `x`; `Err(exit)` if stopped meanwhile.
         let begin = |k: u64,
+                     run_start_ns: u64,
                      x: State<NX>,
                      mppi: &mut Mppi<NX, NU, S>,
                      schedule: &mut Option<(u64, u64)>,
                      missed: &mut u64|
          -> Result<std::result::Result<Cycle<NX, NU>, Exit>> {
             let start_ns = monotonic_ns();
-            let deadline = realtime.then(|| Instant::now().checked_add(Duration::from_nanos(budget_ns))).flatten();
+            let cycle_end = realtime.then(|| Instant::now().checked_add(Duration::from_nanos(budget_ns))).flatten();
+            // No cycle may run past the run's wall limit.
+            let wall_end =
+                Instant::now().checked_add(Duration::from_nanos(wall_left_ns(run_start_ns, start_ns, f.max_wall_s)));
+            let deadline = match (cycle_end, wall_end) {
+                (Some(a), Some(b)) => Some(a.min(b)),
+                (a, b) => a.or(b),
+            };
             let cycle_seed = f.seed ^ k;
-            let step = match ctx.work(k, |_| mppi.control(&x, cycle_seed, deadline))? {
+            let step = match ctx.work(k, |stop| mppi.control_until(&x, cycle_seed, deadline, stop))? {
                 Ok(step) => step,
                 Err(exit) => return Ok(Err(exit)),
             };
@@ -186,6 +195,7 @@ impl service::SystemBody for Job {
                 cycle = k,
                 iterations = step.iterations,
                 deadline_hit = step.deadline_hit,
+                stopped = step.stopped,
                 cost = step.cost,
                 ms = step.elapsed.as_secs_f64() * 1e3,
                 "MPPI control"
@@ -229,7 +239,7 @@ impl service::SystemBody for Job {
                         finished = true;
                         return Ok(Step::idle(0));
                     }
-                    match begin(1, observed, &mut mppi, &mut schedule, &mut missed)? {
+                    match begin(1, run_start_ns, observed, &mut mppi, &mut schedule, &mut missed)? {
                         Ok(c) => cycle = Some(c),
                         Err(exit) => return Ok(Step::exit(exit)),
                     }
@@ -286,7 +296,7 @@ impl service::SystemBody for Job {
                         finished = true;
                         return Ok(Step::idle(c.k));
                     }
-                    match begin(c.k + 1, x, &mut mppi, &mut schedule, &mut missed)? {
+                    match begin(c.k + 1, run_start_ns, x, &mut mppi, &mut schedule, &mut missed)? {
                         Ok(next) => {
                             // Last input (the observation) → the next command published.
                             ctx.report(Report {
@@ -320,5 +330,23 @@ impl service::SystemBody for Job {
             };
             Ok(step.or_by(resend_by))
         })
+    }
+}
+
+/// Nanoseconds left at `now_ns` of a run that started at `start_ns` and may last `max_wall_s`.
+fn wall_left_ns(start_ns: u64, now_ns: u64, max_wall_s: f64) -> u64 {
+    let limit_ns = (max_wall_s * 1e9).min(u64::MAX as f64) as u64;
+    limit_ns.saturating_sub(now_ns.saturating_sub(start_ns))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::wall_left_ns;
+
+    #[test]
+    fn the_wall_limit_leaves_what_remains_and_never_less_than_nothing() {
+        assert_eq!(wall_left_ns(0, 2_000_000_000, 5.0), 3_000_000_000);
+        assert_eq!(wall_left_ns(0, 9_000_000_000, 5.0), 0);
+        assert_eq!(wall_left_ns(10, 5, 1e300), u64::MAX);
     }
 }

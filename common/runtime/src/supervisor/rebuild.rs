@@ -9,7 +9,7 @@ use super::journal::{self, OnDisk};
 use super::outputs::{self, Ending, Heard};
 use super::rundir;
 use aura_bus::Module;
-use aura_model::Scene;
+use aura_model::{open, Scene};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -27,7 +27,7 @@ pub struct Rebuilt {
 
 /// Module name → restarts, from processes.csv (every start after a module's first).
 fn restarts(dir: &Path) -> BTreeMap<String, u32> {
-    let text = std::fs::read_to_string(dir.join("processes.csv")).unwrap_or_default();
+    let text = open::read_text(&dir.join("processes.csv"), open::MAX_RECORD_BYTES).unwrap_or_default();
     let mut starts: BTreeMap<String, u32> = BTreeMap::new();
     for record in journal::csv_records(&text).into_iter().skip(1) {
         let known = |m: &str| (0..16).any(|i| Module::from_u32(i).is_some_and(|x| x.name() == m));
@@ -40,7 +40,7 @@ fn restarts(dir: &Path) -> BTreeMap<String, u32> {
 
 /// Drops a last line that has no newline (a write cut short by the kill).
 fn drop_torn_line(path: &Path) -> std::io::Result<()> {
-    let Ok(text) = std::fs::read_to_string(path) else { return Ok(()) };
+    let Ok(text) = open::read_text(path, open::MAX_RECORD_BYTES) else { return Ok(()) };
     if text.is_empty() || text.ends_with('\n') {
         return Ok(());
     }
@@ -59,14 +59,23 @@ pub fn rebuild(dir: &Path) -> Result<Rebuilt, String> {
     }
     // Not while the run's supervisor still holds the directory.
     let held = rundir::take_existing(dir).map_err(|e| e.to_string())?;
+    // Every record file is checked before anything reads it: a FIFO would hang the reads,
+    // a link to /dev/zero would never end.
+    for f in [journal::TRAJECTORY, journal::CYCLES, "processes.csv"] {
+        let path = dir.join(f);
+        if f == journal::TRAJECTORY || path.symlink_metadata().is_ok() {
+            open::open(&path, open::MAX_RECORD_BYTES).map_err(|e| e.to_string())?;
+        }
+    }
     let scene = Scene::load(dir.join("scene.json")).map_err(|e| format!("{show}: {e}"))?;
     for f in [journal::TRAJECTORY, journal::CYCLES] {
         drop_torn_line(&dir.join(f)).map_err(|e| format!("{show}: cannot repair {f}: {e}"))?;
     }
-    let trajectory = std::fs::read_to_string(dir.join(journal::TRAJECTORY)).map_err(|e| format!("{show}: {e}"))?;
+    let trajectory =
+        open::read_text(&dir.join(journal::TRAJECTORY), open::MAX_RECORD_BYTES).map_err(|e| e.to_string())?;
     journal::replace_file(&dir.join(journal::TRAJECTORY), &journal::sort_trajectory(&trajectory))
         .map_err(|e| format!("{show}: cannot rewrite trajectory.csv: {e}"))?;
-    if let Ok(cycles) = std::fs::read_to_string(dir.join(journal::CYCLES)) {
+    if let Ok(cycles) = open::read_text(&dir.join(journal::CYCLES), open::MAX_RECORD_BYTES) {
         journal::replace_file(&dir.join(journal::CYCLES), &journal::sort_cycles(&cycles))
             .map_err(|e| format!("{show}: cannot rewrite cycles.csv: {e}"))?;
     }
