@@ -28,6 +28,7 @@ pub mod records;
 pub mod replanner;
 pub mod scenario;
 pub mod service;
+pub mod signals;
 pub mod supervisor;
 pub mod synchroniser;
 pub mod telemetry;

@@ -208,13 +208,16 @@ impl Ctx {
 }
 
 /// Sleeps in `waitset` for at most `timeout` (the next heartbeat at the latest); returns
-/// `Some(Exit::Signalled)` on SIGINT/SIGTERM.
+/// `Some(Exit::Signalled)` on SIGINT/SIGTERM/SIGHUP (at once if one came before).
 pub fn sleep(waitset: &WaitSet<ipc::Service>, timeout: Duration) -> Result<Option<Exit>> {
     let wait = |t: Duration| {
         waitset
             .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, t)
             .map_err(|e| other(format!("waitset: {e:?}")))
     };
+    if crate::signals::requested().is_some() {
+        return Ok(Some(Exit::Signalled));
+    }
     let mut r = wait(timeout.min(HEARTBEAT_PERIOD))?;
     if r == WaitSetRunResult::Interrupt {
         // The wait ended with EINTR: a SIGINT/SIGTERM, or any other signal. Linux also
@@ -225,6 +228,7 @@ pub fn sleep(waitset: &WaitSet<ipc::Service>, timeout: Duration) -> Result<Optio
     }
     Ok(match r {
         WaitSetRunResult::TerminationRequest => Some(Exit::Signalled),
+        _ if crate::signals::requested().is_some() => Some(Exit::Signalled),
         _ => None,
     })
 }
@@ -255,6 +259,7 @@ pub fn run_for_scene<B: SystemBody>(ctx: Ctx) -> Result<Exit> {
 
 /// Runs a module's `main`: tracing, arguments, then `body`; the process exit code.
 pub fn main_of(module: Module, body: fn(Ctx) -> Result<Exit>) -> std::process::ExitCode {
+    crate::signals::install();
     crate::telemetry::init();
     // A supervisor that dies without stopping us (SIGKILL) must not leave us running: the
     // kernel sends SIGTERM, which ends the loop cleanly. If it died before this line, our
@@ -280,7 +285,7 @@ pub fn main_of(module: Module, body: fn(Ctx) -> Result<Exit>) -> std::process::E
         let ctx = Ctx::open(module, args)?;
         body(ctx)
     };
-    match run() {
+    let code = match run() {
         Ok(exit) => {
             tracing::info!(module = module.name(), ?exit, "exiting");
             std::process::ExitCode::SUCCESS
@@ -290,5 +295,9 @@ pub fn main_of(module: Module, body: fn(Ctx) -> Result<Exit>) -> std::process::E
             crate::telemetry::say(format_args!("aura-{}: error: {e}", module.name()));
             std::process::ExitCode::FAILURE
         }
+    };
+    if let Some(line) = crate::telemetry::log_losses() {
+        tracing::warn!(module = module.name(), "{line}");
     }
+    code
 }

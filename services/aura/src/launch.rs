@@ -26,6 +26,10 @@ pub struct LaunchArgs {
 }
 
 pub fn run(args: LaunchArgs) -> Result<ExitCode> {
+    // SIGINT, SIGTERM and SIGHUP stay pending across the exec until the supervisor's handler
+    // is in place: no moment of the launch dies of one.
+    let termination = termination_signals();
+    let _ = termination.thread_block();
     let exe = std::env::current_exe().context("cannot find the aura executable")?;
     let supervisor = exe.with_file_name("aura-supervisor");
     let mut cmd = std::process::Command::new(&supervisor);
@@ -40,10 +44,20 @@ pub fn run(args: LaunchArgs) -> Result<ExitCode> {
     }
     // exec only returns on failure.
     let e = cmd.exec();
+    let _ = termination.thread_unblock();
     Err(e).with_context(|| {
         format!(
             "cannot start {} (build it with `cargo build -p aura-supervisor -p aura-executor -p aura-replanner -p aura-optimiser -p aura-synchroniser -p aura-sim-bridge`)",
             supervisor.display()
         )
     })
+}
+
+fn termination_signals() -> nix::sys::signal::SigSet {
+    use nix::sys::signal::{SigSet, Signal};
+    let mut set = SigSet::empty();
+    for s in [Signal::SIGINT, Signal::SIGTERM, Signal::SIGHUP] {
+        set.add(s);
+    }
+    set
 }

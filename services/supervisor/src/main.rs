@@ -13,6 +13,9 @@ const USAGE: &str =
     "usage: aura-supervisor SCENARIO.toml [--out DIR] [--replace]\n       aura-supervisor --rebuild RUN_DIR";
 
 fn main() -> ExitCode {
+    // Before anything exists: a SIGINT, SIGTERM or SIGHUP from here on is an interruption
+    // that ends the run cleanly, never the default death.
+    aura_runtime::signals::install();
     aura_runtime::telemetry::init();
     let mut args = std::env::args().skip(1);
     let (mut scenario, mut out, mut replace, mut rebuild) = (None, None, false, None);
@@ -71,6 +74,13 @@ fn main() -> ExitCode {
         aura_runtime::telemetry::say(format_args!("{USAGE}"));
         return ExitCode::from(2);
     };
+    if let Ok(s) = aura_runtime::Scenario::load(&scenario) {
+        aura_runtime::telemetry::set_log_cap((s.file.supervision.log_cap_mib * (1u64 << 20) as f64) as u64);
+        if let Err(why) = aura_runtime::signals::shm_room(&s) {
+            aura_runtime::telemetry::say(format_args!("error: {why}"));
+            return ExitCode::from(4);
+        }
+    }
     let outcome = aura_runtime::supervisor::launch_with(&scenario, out.as_deref(), replace);
     let code = outcome.exit_code();
     if code == 0 {

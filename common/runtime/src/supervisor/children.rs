@@ -1,17 +1,38 @@
 //! The supervisor's children: how each is started (its own process group, stdin closed,
-//! output to its log file), restarted with a limit and a back-off, and stopped
-//! stop → SIGTERM → SIGKILL, always reaped. Signals go to the child's whole process group,
-//! so what a bridge forks goes with it.
+//! a clean signal mask, output to its log file), restarted with a limit and a back-off,
+//! and stopped stop → SIGTERM → SIGKILL, always reaped. Signals go to the child's whole
+//! process group, so what a bridge forks goes with it; what left the group (a helper in its
+//! own session) is found by the run id in its environment and ended too.
+//!
+//! Logs are capped ([`crate::telemetry::log_cap`]): our own modules rotate their log
+//! themselves; any other program (an external bridge) writes into a pipe that a thread here
+//! copies into its log with the same cap and rotation.
 use super::journal::{processes_row, PROCESSES_HEADER};
+use crate::telemetry::{rotate_file, Rotation};
 use aura_bus::Module;
 use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
 use std::fs::OpenOptions;
-use std::io::Write;
-use std::os::unix::process::CommandExt;
+use std::io::{Read, Write};
+use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
+
+/// How long a process left with the run's marker has between SIGTERM and SIGKILL.
+const LEFTOVER_GRACE: Duration = Duration::from_secs(2);
+
+/// The pipe that carries an external program's output to the supervisor (the most an
+/// unprivileged process may ask for): a slow disk stalls the program only once it is full.
+const PIPE_BYTES: i32 = 1 << 20;
+
+/// The thread that copies an external program's output into its capped log.
+#[derive(Debug)]
+struct Pump {
+    rotation: Arc<Mutex<Rotation>>,
+    thread: std::thread::JoinHandle<()>,
+}
 
 /// One supervised process.
 #[derive(Debug)]
@@ -33,6 +54,12 @@ pub struct Supervised {
     pub killed_for: Option<String>,
     /// The process groups of every process started for this module (= their pids).
     pub groups: Vec<i32>,
+    /// The run id its processes carry in their environment (set at the first start).
+    run_id: Option<u64>,
+    /// The copy of the current process's output into its log, if it is not ours.
+    pump: Option<Pump>,
+    /// Its log file (once started).
+    log: Option<PathBuf>,
 }
 
 /// The environment variable that carries the run id (hex) to every child and whatever it
@@ -55,23 +82,48 @@ impl Supervised {
             started: Instant::now(),
             killed_for: None,
             groups: Vec::new(),
+            run_id: None,
+            pump: None,
+            log: None,
         }
+    }
+
+    fn log_path(&self, run_dir: &Path) -> PathBuf {
+        run_dir.join("logs").join(format!("{}.log", self.module.name()))
     }
 
     /// Starts the process; every start is appended to `processes.csv` in `run_dir`.
     pub fn spawn(&mut self, run_dir: &Path, run_id: u64) -> std::io::Result<()> {
         let logs = run_dir.join("logs");
         std::fs::create_dir_all(&logs)?;
-        let log =
-            OpenOptions::new().create(true).append(true).open(logs.join(format!("{}.log", self.module.name())))?;
+        let path = self.log_path(run_dir);
+        let cap = crate::telemetry::log_cap();
         let mut cmd = Command::new(&self.program);
+        let mut pumped = None;
+        if is_ours(&self.program) {
+            let log = OpenOptions::new().create(true).append(true).open(&path)?;
+            cmd.stdout(log.try_clone()?).stderr(log);
+            cmd.env(crate::telemetry::LOG_FILE_ENV, &path).env(crate::telemetry::LOG_CAP_ENV, cap.to_string());
+        } else {
+            let (read, write) = nix::unistd::pipe2(nix::fcntl::OFlag::O_CLOEXEC).map_err(std::io::Error::from)?;
+            let _ = nix::fcntl::fcntl(&write, nix::fcntl::FcntlArg::F_SETPIPE_SZ(PIPE_BYTES));
+            cmd.stdout(write.try_clone()?).stderr(write);
+            pumped = Some(pump(read, path.clone(), cap)?);
+        }
         cmd.args(&self.args)
             .stdin(Stdio::null())
-            .stdout(log.try_clone()?)
-            .stderr(log)
             // Its own process group: a terminal's Ctrl-C reaches the supervisor only, which
             // then stops the children in order.
             .process_group(0);
+        // SAFETY: `reset_for_child` makes only async-signal-safe calls.
+        #[allow(unsafe_code)]
+        unsafe {
+            // Not what the supervisor blocked or ignored: each child starts with the defaults.
+            cmd.pre_exec(|| {
+                crate::signals::reset_for_child();
+                Ok(())
+            });
+        }
         cmd.env(crate::service::SUPERVISOR_PID_ENV, std::process::id().to_string());
         cmd.env(RUN_ID_ENV, format!("{run_id:016x}"));
         if std::env::var_os("RAYON_NUM_THREADS").is_none() {
@@ -79,6 +131,12 @@ impl Supervised {
             cmd.env("RAYON_NUM_THREADS", "1");
         }
         let child = cmd.spawn()?;
+        // The parent's copies of the pipe's writing end go with `cmd`: the pump sees the end
+        // of the output once the child and whatever it forked have closed theirs.
+        drop(cmd);
+        self.pump = pumped;
+        self.log = Some(path);
+        self.run_id = Some(run_id);
         self.pid = child.id();
         self.process = Some(child);
         self.groups.push(self.pid as i32);
@@ -99,12 +157,45 @@ impl Supervised {
         Ok(())
     }
 
-    /// The exit status if the process has ended (reaped).
+    /// The exit status if the process has ended (reaped). A death by SIGBUS is named with
+    /// its likely cause (in `killed_for`, for the failure message); what its log lost to
+    /// the cap is said.
     pub fn reap(&mut self) -> Option<ExitStatus> {
         let status = self.process.as_mut()?.try_wait().ok()??;
         self.process = None;
         self.up = false;
+        if status.signal() == Some(libc::SIGBUS) && self.killed_for.is_none() {
+            let why = format!("died of SIGBUS (a bus error): {}", crate::signals::shm_exhausted_words());
+            tracing::error!(module = self.module.name(), pid = self.pid, "{why}");
+            self.killed_for = Some(why);
+        }
+        self.say_log_losses();
         Some(status)
+    }
+
+    /// Says what the current process's log lost to the cap, if anything.
+    fn say_log_losses(&mut self) {
+        let name = format!("{}.log", self.module.name());
+        if let Some(p) = self.pump.take() {
+            // The rest of its output is still in the pipe: a moment to copy it.
+            let until = Instant::now() + Duration::from_millis(500);
+            while !p.thread.is_finished() && Instant::now() < until {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            let r = *p.rotation.lock().unwrap_or_else(|e| e.into_inner());
+            if let Some(line) = r.describe(&name) {
+                tracing::warn!(module = self.module.name(), "{line}");
+            }
+        } else if let Some(log) = &self.log {
+            // Ours: its last words say what the cap cost (`service::main_of`).
+            let mut older = log.as_os_str().to_owned();
+            older.push(".1");
+            if Path::new(&older).exists() {
+                let line = last_line_with(log, &format!("{name} reached its cap"))
+                    .unwrap_or_else(|| format!("{name} reached its cap and was rotated (see {name}.1)"));
+                tracing::warn!(module = self.module.name(), "{line}");
+            }
+        }
     }
 
     pub fn running(&self) -> bool {
@@ -119,8 +210,19 @@ impl Supervised {
     }
 
     /// SIGKILL to every process group this module's processes had that still has a live
-    /// member (what a bridge forked and left behind). Called once every leader is reaped.
+    /// member (what a bridge forked and left behind), then SIGTERM and, after a grace,
+    /// SIGKILL to every process of this user that carries the run's marker in its
+    /// environment (what left the group: a helper in its own session, a daemon). Called
+    /// once every leader is reaped; returns the groups and processes signalled.
     pub fn kill_leftover_groups(&self) -> usize {
+        let mut n = self.kill_leftover_process_groups();
+        if let Some(run_id) = self.run_id {
+            n += end_marked(run_id, LEFTOVER_GRACE);
+        }
+        n
+    }
+
+    fn kill_leftover_process_groups(&self) -> usize {
         let mut n = 0;
         for &g in &self.groups {
             let members = live_members(g);
@@ -148,6 +250,129 @@ impl Supervised {
         self.restart_at = Some(Instant::now() + delay);
         true
     }
+}
+
+/// From `needle` on, the last line of the last 16 KiB of `path` that holds it.
+fn last_line_with(path: &Path, needle: &str) -> Option<String> {
+    use std::io::{Seek, SeekFrom};
+    let mut f = std::fs::File::open(path).ok()?;
+    let len = f.metadata().ok()?.len();
+    f.seek(SeekFrom::Start(len.saturating_sub(16 << 10))).ok()?;
+    let mut tail = Vec::new();
+    f.take(16 << 10).read_to_end(&mut tail).ok()?;
+    let text = String::from_utf8_lossy(&tail);
+    let line = text.lines().rev().find(|l| l.contains(needle))?;
+    line.find(needle).map(|at| line[at..].to_string())
+}
+
+/// Starts every child in order, none once a termination signal has come; how the run
+/// ended if it ended here (interrupted, or a child that cannot be started).
+#[allow(dead_code)] // for `Supervisor::run_inner`, in place of its own loop
+pub fn spawn_all(kids: &mut [Supervised], run_dir: &Path, run_id: u64) -> Option<super::Outcome> {
+    for k in kids.iter_mut() {
+        if crate::signals::requested().is_some() {
+            return Some(super::Outcome::Interrupted);
+        }
+        if let Err(e) = k.spawn(run_dir, run_id) {
+            let why = format!("cannot start {} ({}): {e}", k.module.name(), k.program.display());
+            return Some(super::Outcome::ServiceFailed(why));
+        }
+    }
+    None
+}
+
+/// Whether `program` is one of ours (beside the supervisor): it caps its own log.
+fn is_ours(program: &Path) -> bool {
+    let here = std::env::current_exe().ok().and_then(|p| p.parent().map(Path::to_path_buf));
+    here.is_some_and(|h| program.parent() == Some(h.as_path()))
+        && program.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("aura-"))
+}
+
+/// Starts the thread that copies `read` into the log at `path`, capped at `cap` bytes.
+fn pump(read: std::os::fd::OwnedFd, path: PathBuf, cap: u64) -> std::io::Result<Pump> {
+    let rotation = Arc::new(Mutex::new(Rotation { cap: cap.max(1), ..Rotation::default() }));
+    let shared = Arc::clone(&rotation);
+    let thread = std::thread::Builder::new()
+        .name("log-pump".into())
+        .spawn(move || copy_capped(std::fs::File::from(read), &path, &shared))?;
+    Ok(Pump { rotation, thread })
+}
+
+/// Copies everything from `input` into `path` until the end of the input; a write that
+/// fails is dropped and counted, never retried: the writer is never held up by a full disk.
+fn copy_capped(mut input: std::fs::File, path: &Path, rotation: &Mutex<Rotation>) {
+    let mut file = OpenOptions::new().create(true).append(true).open(path).ok();
+    let mut size = file.as_ref().and_then(|f| f.metadata().ok()).map(|m| m.len()).unwrap_or(0);
+    let mut buf = vec![0u8; 64 << 10];
+    loop {
+        let n = match input.read(&mut buf) {
+            Ok(0) => return,
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(_) => return,
+        };
+        let mut r = rotation.lock().unwrap_or_else(|e| e.into_inner());
+        let cap = r.cap as usize;
+        for piece in buf[..n].chunks(cap.max(1)) {
+            let lines = piece.iter().filter(|&&b| b == b'\n').count() as u64;
+            if r.must_rotate(size, piece.len() as u64) {
+                match rotate_file(path) {
+                    Ok(fresh) => {
+                        file = Some(fresh);
+                        size = 0;
+                        r.rotated();
+                    }
+                    Err(_) => {
+                        r.dropped += lines.max(1);
+                        continue;
+                    }
+                }
+            }
+            match file.as_mut().map(|f| f.write_all(piece)) {
+                Some(Ok(())) => {
+                    size += piece.len() as u64;
+                    r.lines += lines;
+                }
+                _ => r.dropped += lines.max(1),
+            }
+        }
+    }
+}
+
+/// Whether `pid` still carries `needle` in its environment (a zombie's reads as empty).
+fn carries(pid: u32, needle: &[u8]) -> bool {
+    std::fs::read(format!("/proc/{pid}/environ")).is_ok_and(|env| env.split(|&b| b == 0).any(|v| v == needle))
+}
+
+/// Ends every process of this user that carries the run's marker: SIGTERM, then SIGKILL
+/// after `grace`. Each is held by a pidfd taken before its marker is checked once more, so a
+/// pid reused meanwhile by another process is never signalled. Returns how many there were.
+pub fn end_marked(run_id: u64, grace: Duration) -> usize {
+    use rustix::process::{pidfd_open, pidfd_send_signal, PidfdFlags, Signal as Sig};
+    let id = format!("{run_id:016x}");
+    let needle = format!("{}={id}", RUN_ID_ENV).into_bytes();
+    let held: Vec<_> = super::sweep::processes_of_run(&id)
+        .into_iter()
+        .filter_map(|p| {
+            let fd = pidfd_open(rustix::process::Pid::from_raw(p as i32)?, PidfdFlags::empty()).ok()?;
+            carries(p, &needle).then_some((p, fd))
+        })
+        .collect();
+    for (p, fd) in &held {
+        tracing::warn!(pid = p, "a process of this run outside its process groups: SIGTERM");
+        let _ = pidfd_send_signal(fd, Sig::TERM);
+    }
+    let until = Instant::now() + grace;
+    while held.iter().any(|(p, _)| carries(*p, &needle)) && Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    for (p, fd) in &held {
+        if carries(*p, &needle) {
+            tracing::warn!(pid = p, "did not stop: SIGKILL");
+            let _ = pidfd_send_signal(fd, Sig::KILL);
+        }
+    }
+    held.len()
 }
 
 /// The processes (not zombies) whose process group is `pgid`, from /proc.
