@@ -84,6 +84,11 @@ impl Journal {
         self.cycles.write_all(self.buf.as_bytes())
     }
 
+    /// The run directory the records are in.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
     /// Rows appended to trajectory.csv so far.
     pub fn rows(&self) -> u64 {
         self.rows
@@ -107,15 +112,19 @@ impl Journal {
     }
 }
 
-/// Writes `text` to a temporary file beside `path`, then renames it over `path`.
+/// Writes `text` to a temporary file beside `path`, then renames it over `path`: `path`
+/// is whole or as it was, and a failed write (a full disk) leaves no temporary behind.
 pub fn replace_file(path: &Path, text: &str) -> std::io::Result<()> {
     let tmp = path.with_extension("tmp");
-    {
-        let mut f = create(&tmp)?;
+    let written = create(&tmp).and_then(|mut f| {
         f.write_all(text.as_bytes())?;
-        f.sync_data()?;
+        f.sync_data()
+    });
+    let done = written.and_then(|()| std::fs::rename(&tmp, path));
+    if done.is_err() {
+        let _ = std::fs::remove_file(&tmp);
     }
-    std::fs::rename(&tmp, path)
+    done
 }
 
 /// The complete lines of `text` (a last line without its newline was cut short by a kill).

@@ -157,8 +157,8 @@ struct Recorder<'a> {
     /// The scenario's message sizes, for `aura_bus::validate`.
     limits: Limits,
     journal: Journal,
-    /// A write to the journal failed (reported once).
-    journal_error: bool,
+    /// The first write to the journal that failed: it ends the run.
+    journal_error: Option<String>,
     progress: Progress,
     last_observed: Vec<f64>,
     summary: Option<RunSummary>,
@@ -187,9 +187,10 @@ impl Recorder<'_> {
     }
 
     fn journal_failed(&mut self, e: std::io::Error) {
-        if !self.journal_error {
-            self.journal_error = true;
-            tracing::error!("cannot append to the run's records: {e}");
+        if self.journal_error.is_none() {
+            let why = format!("appending to the records in {}: {e}", self.journal.dir().display());
+            tracing::error!("{why}: stopping the group");
+            self.journal_error = Some(why);
         }
     }
 
@@ -400,7 +401,7 @@ impl Supervisor<'_> {
             run_id: self.run_id,
             limits: service::limits_of(self.scenario),
             journal,
-            journal_error: false,
+            journal_error: None,
             progress: Progress::new(),
             last_observed: scene.start.clone(),
             summary: None,
@@ -443,8 +444,17 @@ impl Supervisor<'_> {
         let wall = started.elapsed().as_secs_f64();
         let restarts: BTreeMap<String, u32> = kids.iter().map(|k| (k.module.name().to_string(), k.restarts)).collect();
         let Recorder { journal, summary, tree, first_plan, first_plan_cost, last_plan, refused, receipts, .. } = rec;
-        let io = |e| crate::error::RuntimeError::Io(format!("writing outputs to {}", self.dir.display()), e);
-        journal.finish().map_err(io)?;
+        // A disk that fills at the end fails the run by name, like one that filled during it.
+        let mut outcome = outcome;
+        let failed = |outcome: &mut Outcome, what: &str, e: std::io::Error| {
+            *outcome = match &*outcome {
+                Outcome::RecordsFailed(why) => Outcome::RecordsFailed(format!("{why}; {what} not written")),
+                _ => Outcome::RecordsFailed(format!("writing {what} in {}: {e}", self.dir.display())),
+            };
+        };
+        if let Err(e) = journal.finish() {
+            failed(&mut outcome, "the sorted records", e);
+        }
         // The strategy as the scenario file spells it.
         let strategy = serde_json::to_value(self.scenario.file.strategy)
             .ok()
@@ -461,7 +471,10 @@ impl Supervisor<'_> {
             receipts: Some(&receipts),
             paused_s: self.paused.get().as_secs_f64(),
         };
-        outputs::write_summary(self.dir, scene, &heard, &Ending::of(&outcome), wall, &restarts).map_err(io)?;
+        if let Err(e) = outputs::write_summary(self.dir, scene, &heard, &Ending::of(&outcome), wall, &restarts) {
+            failed(&mut outcome, "summary.json or picture.svg", e);
+            return Ok(outcome);
+        }
         if let Ok(v) = std::fs::read_to_string(self.dir.join("summary.json"))
             .map_err(|e| e.to_string())
             .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).map_err(|e| e.to_string()))
@@ -538,6 +551,9 @@ impl Supervisor<'_> {
                 }
             }
             rec.collect(inbox)?;
+            if let Some(why) = &rec.journal_error {
+                return Ok(Outcome::RecordsFailed(why.clone()));
+            }
             if rec.summary.is_some() && finishing.is_none() {
                 finishing = Some(Instant::now());
             }
@@ -624,7 +640,7 @@ mod tests {
             run_id: 7,
             limits: service::limits_of(&scenario),
             journal: Journal::create(&dir, 3, 2, 0).unwrap(),
-            journal_error: false,
+            journal_error: None,
             progress: Progress::default(),
             last_observed: scene.start.clone(),
             summary: None,

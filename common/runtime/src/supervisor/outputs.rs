@@ -2,7 +2,7 @@
 //! cycles.csv (appended as they come, see `journal`), and at the end summary.json and
 //! picture.svg, computed from what is on disk (so a run whose supervisor died can be
 //! rebuilt the same way).
-use super::journal::OnDisk;
+use super::journal::{replace_file, OnDisk};
 use aura_bus::*;
 use aura_model::{Scene, State, System, SystemVisitor};
 use aura_planning::picture::Picture;
@@ -22,6 +22,9 @@ pub enum Outcome {
     RunDirRefused(String),
     ServiceFailed(String),
     BridgeFault(String),
+    /// The run's records could not be written (a full disk, a file-size limit, …): the
+    /// group was stopped, what was written so far is kept.
+    RecordsFailed(String),
     Interrupted,
     Internal(String),
 }
@@ -36,6 +39,7 @@ impl Outcome {
             Outcome::ServiceFailed(_) => 4,
             Outcome::BridgeFault(_) => 5,
             Outcome::RunDirRefused(_) => 6,
+            Outcome::RecordsFailed(_) => 7,
             Outcome::Interrupted => 130,
         }
     }
@@ -48,6 +52,7 @@ impl Outcome {
             Outcome::RunDirRefused(why) => format!("run directory refused: {why}"),
             Outcome::ServiceFailed(why) => format!("a service failed: {why}"),
             Outcome::BridgeFault(why) => format!("bridge fault: {why}"),
+            Outcome::RecordsFailed(why) => format!("cannot record the run: {why}"),
             Outcome::Interrupted => "interrupted".into(),
             Outcome::Internal(why) => format!("internal error: {why}"),
         }
@@ -389,9 +394,10 @@ pub fn write_summary(
     restarts: &BTreeMap<String, u32>,
 ) -> std::io::Result<usize> {
     let disk = OnDisk::read(dir)?;
-    std::fs::write(dir.join("picture.svg"), picture_svg(scene, &disk, heard))?;
+    // The summary first: on a disk with room for one file, it is the one to have.
     let summary = summary_json(scene, &disk, heard, ending, wall_time_s, restarts);
-    std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&summary).expect("json") + "\n")?;
+    replace_file(&dir.join("summary.json"), &(serde_json::to_string_pretty(&summary).expect("json") + "\n"))?;
+    replace_file(&dir.join("picture.svg"), &picture_svg(scene, &disk, heard))?;
     Ok(disk.rows.len())
 }
 
