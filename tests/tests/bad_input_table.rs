@@ -1731,6 +1731,135 @@ fn rows() -> Vec<Row> {
         vec![set("", "bridge", "[\"/bin/true\"]")],
         vec![4],
     ));
+    rows.extend(budget_and_odd_file_rows(c));
+    rows
+}
+
+/// Budgets that cannot fit their type or the run's wall limit, odd files where the tools
+/// expect a file (a FIFO, a link to /dev/zero, a directory), non-UTF-8 paths and `--`.
+fn budget_and_odd_file_rows(c: &'static str) -> Vec<Row> {
+    let mut rows = Vec::new();
+    let mut add = |r: Row| rows.push(r);
+    add(scenario_refused(
+        "lockstep [mppi] iterations = 10^12 with max_wall_s = 5",
+        c,
+        vec![set("", "strategy", "\"mppi\""), set("", "max_wall_s", 5.0), set("mppi", "iterations", "1000000000000")],
+        "mppi.iterations",
+        "iterations",
+    ));
+    add(scenario_refused(
+        "realtime offline.seconds = 1e5 with max_wall_s = 10",
+        c,
+        vec![
+            set("", "clock", "\"realtime\""),
+            set("", "time_scale", 1.0),
+            set("", "max_wall_s", 10.0),
+            set("offline", "seconds", "1e5"),
+        ],
+        "offline.seconds",
+        "longer than the whole run",
+    ));
+    let usage = |name: &str, argv: &[&'static str], flag: &str, reason: &'static str| {
+        cli(name, argv, flag_refused(&[USAGE], flag, reason))
+    };
+    add(usage("bench planners --time 1e30", &["bench", "planners", "--time", "1e30"], "--time", "at most 1e6 s"));
+    add(usage(
+        "bench tree-sizes --max-seconds 1e30",
+        &["bench", "tree-sizes", "--max-seconds", "1e30"],
+        "--max-seconds",
+        "at most 1e6 s",
+    ));
+    add(usage("bench planners --time nan", &["bench", "planners", "--time", "nan"], "--time", "not a finite"));
+    add(usage("bench pushing-model --samples 0", &["bench", "pushing-model", "--samples", "0"], "--samples", "1..="));
+    add(usage(
+        "experiment tracking --trials 2^64-1",
+        &["experiment", "tracking", "--system", "car", "--out", "{out}", "--trials", "18446744073709551615"],
+        "--trials",
+        "1..=10000",
+    ));
+    add(usage(
+        "experiment cost --seed 2^64-1",
+        &["experiment", "cost", "--out", "{out}", "--seed", "18446744073709551615"],
+        "--seed",
+        "9223372036854775807",
+    ));
+    add(cli(
+        "experiment cost: seeds past 2^63-1 within the trials",
+        &["experiment", "cost", "--out", "{out}", "--trials", "10", "--seed", "9223372036854775800"],
+        flag_refused(&[1], "--seed", "2^63"),
+    ));
+    add(usage("bench replan --reroots 0", &["bench", "replan", "--reroots", "0"], "--reroots", "1..="));
+    add(usage(
+        "train pushing --epochs 2^64",
+        &["train", "pushing", "--epochs", "18446744073709551616"],
+        "--epochs",
+        "invalid value",
+    ));
+    // Odd files where a tool reads one: refused by path and reason, never a hang.
+    let odd = |name: &str, argv: &[&'static str], path: &str, reason: &'static str| {
+        cli(name, argv, flag_refused(&[1], path, reason))
+    };
+    add(odd("trace: cycles.csv a FIFO", &["trace", "{fifo-run}"], "{fifo-run}/cycles.csv", "a FIFO"));
+    add(odd("trace: cycles.csv a link to /dev/zero", &["trace", "{zero-run}"], "{zero-run}/cycles.csv", "a device"));
+    add(odd("trace: cycles.csv a directory", &["trace", "{dir-run}"], "{dir-run}/cycles.csv", "a directory"));
+    for (what, run, reason) in [("a FIFO", "{fifo-run}", "a FIFO"), ("a link to /dev/zero", "{zero-run}", "a device")] {
+        for (argv, file) in [
+            (vec!["trace", "--rebuild", run], "trajectory.csv"),
+            (vec!["experiment", "summarise", run], "experiment.json"),
+        ] {
+            let name = format!("{} {}: {file} {what}", argv[0], argv[1]);
+            add(odd(&name, &argv, &format!("{run}/{file}"), reason));
+        }
+    }
+    add(odd(
+        "trace --rebuild: the lock a FIFO",
+        &["trace", "--rebuild", "{fifo-lock-run}"],
+        "{fifo-lock-run}/.lock",
+        "",
+    ));
+    add(odd(
+        "plan --scene a FIFO",
+        &["plan", "--scene", "{fifo}", "--out", "{out}", "--iterations", "10"],
+        "{fifo}",
+        "a FIFO",
+    ));
+    add(odd(
+        "plan --scene a link to /dev/zero",
+        &["plan", "--scene", "{zero}", "--out", "{out}", "--iterations", "10"],
+        "{zero}",
+        "a device",
+    ));
+    add(cli(
+        "launch a link to /dev/zero as the scenario",
+        &["launch", "{zero}", "--out", "{out}"],
+        flag_refused(&[LAUNCH_BAD_SCENARIO], "{zero}", "a device"),
+    ));
+    add(odd(
+        "bench pushing-model --model a FIFO",
+        &["bench", "pushing-model", "--model", "{fifo}"],
+        "{fifo}",
+        "a FIFO",
+    ));
+    add(odd(
+        "train pushing --data a link to /dev/zero",
+        &["train", "pushing", "--data", "{zero}"],
+        "{zero}",
+        "a device",
+    ));
+    // Non-UTF-8 paths: taken as paths (a missing file here), no panic.
+    add(odd(
+        "plan --scene a non-UTF-8 path",
+        &["plan", "--scene", "{non-utf8}", "--out", "{out}", "--iterations", "10"],
+        "No such file",
+        "",
+    ));
+    add(odd("trace a non-UTF-8 run directory", &["trace", "{non-utf8}"], "No such file", ""));
+    // `--` as clap has it: what follows is positional, so `--help` is a scenario path.
+    add(cli(
+        "launch -- --help (a scenario path that does not exist)",
+        &["launch", "--", "--help"],
+        flag_refused(&[LAUNCH_BAD_SCENARIO], "--help", "No such file"),
+    ));
     rows
 }
 
@@ -1888,6 +2017,39 @@ fn module_logs(out: &Path) -> String {
 }
 
 /// Runs one row in `dir`; returns what went wrong, if anything.
+/// Run directories of odd files for the `{…-run}` placeholders, and `{fifo}` / `{zero}`:
+/// a FIFO nobody writes, and a link to /dev/zero.
+fn odd_run_dirs(dir: &Path) -> Vec<(&'static str, PathBuf)> {
+    let fifo = |p: &Path| nix::unistd::mkfifo(p, nix::sys::stat::Mode::from_bits_truncate(0o600)).expect("mkfifo");
+    let zero = |p: &Path| std::os::unix::fs::symlink("/dev/zero", p).unwrap();
+    let made = |name: &str| {
+        let d = dir.join(name);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    };
+    let fifo_run = made("fifo-run");
+    let zero_run = made("zero-run");
+    let dir_run = made("dir-run");
+    let lock_run = made("fifo-lock-run");
+    for f in ["cycles.csv", "trajectory.csv", "experiment.json"] {
+        fifo(&fifo_run.join(f));
+        zero(&zero_run.join(f));
+        std::fs::create_dir_all(dir_run.join(f)).unwrap();
+    }
+    std::fs::write(lock_run.join("trajectory.csv"), "cycle\n").unwrap();
+    fifo(&lock_run.join(".lock"));
+    fifo(&dir.join("a-fifo.toml"));
+    zero(&dir.join("zero.toml"));
+    vec![
+        ("{fifo-run}", fifo_run),
+        ("{zero-run}", zero_run),
+        ("{dir-run}", dir_run),
+        ("{fifo-lock-run}", lock_run),
+        ("{fifo}", dir.join("a-fifo.toml")),
+        ("{zero}", dir.join("zero.toml")),
+    ]
+}
+
 fn check_row(row: &Row, dir: &Path) -> Result<String, String> {
     let out = dir.join("out");
     let (argv, named): (Vec<OsString>, Option<String>) = match &row.cmd {
@@ -1920,7 +2082,12 @@ fn check_row(row: &Row, dir: &Path) -> Result<String, String> {
             );
             let heaviest = dir.join("heaviest.json");
             std::fs::write(&heaviest, text).unwrap();
+            let runs = odd_run_dirs(dir);
             let subst = |a: &str| {
+                let mut a = a.to_string();
+                for (token, path) in &runs {
+                    a = a.replace(token, &path.display().to_string());
+                }
                 a.replace("{scene}", &repo().join("config/scenes/car_two_routes.toml").display().to_string())
                     .replace("{scenario}", &scenario.display().to_string())
                     .replace("{out}", &out.display().to_string())
@@ -1934,7 +2101,17 @@ fn check_row(row: &Row, dir: &Path) -> Result<String, String> {
                 Expect::Refused { field, .. } => Some(subst(field)),
                 _ => None,
             };
-            (args.iter().map(|a| OsString::from(subst(a))).collect(), named)
+            let arg = |a: &str| {
+                if a == "{non-utf8}" {
+                    use std::os::unix::ffi::OsStringExt;
+                    let mut p = dir.as_os_str().as_encoded_bytes().to_vec();
+                    p.extend(b"/caf\xe9-\xff.toml");
+                    OsString::from_vec(p)
+                } else {
+                    OsString::from(subst(a))
+                }
+            };
+            (args.iter().map(|a| arg(a)).collect(), named)
         }
     };
     let ran = run_measured(&argv, dir, row.budget, row.unprivileged);

@@ -28,6 +28,8 @@ pub struct PushingBenchArgs {
 }
 
 pub fn run(a: PushingBenchArgs) -> Result<ExitCode> {
+    // Checked first: the loader would hang on a FIFO and read a /dev/zero link without end.
+    aura_model::open::open(&a.model, aura_model::open::MAX_CONFIG_BYTES)?;
     let mlp = Mlp::load(&a.model).with_context(|| "loading the pushing model")?;
     let system = Pushing::new(Arc::new(mlp), 1.0);
     let mut rng = aura_model::rng::stream(1, 0);

@@ -47,6 +47,8 @@ pub fn run(command: TrainCommand) -> Result<ExitCode> {
 }
 
 fn pushing(a: PushingArgs) -> Result<ExitCode> {
+    // Checked first: the loader would hang on a FIFO and read a /dev/zero link without end.
+    aura_model::open::open(&a.data, aura_model::open::MAX_CONFIG_BYTES)?;
     let data = Dataset::load(&a.data).map_err(anyhow::Error::msg)?;
     if !(0.0 < a.validation && a.validation < 1.0) {
         bail!("--validation must be in (0, 1), got {}", a.validation);
