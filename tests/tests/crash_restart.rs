@@ -47,6 +47,7 @@ fn a_service_that_keeps_crashing_ends_the_run_once_its_restarts_are_spent() {
             ("clock =", "clock = \"realtime\""),
             ("time_scale =", "time_scale = 1.0"),
             ("seconds = 5.0", "seconds = 600.0"),
+            ("max_wall_s", "max_wall_s = 3000.0"),
         ],
         &tmp.0,
     );

@@ -267,7 +267,6 @@ fn last_line_with(path: &Path, needle: &str) -> Option<String> {
 
 /// Starts every child in order, none once a termination signal has come; how the run
 /// ended if it ended here (interrupted, or a child that cannot be started).
-#[allow(dead_code)] // for `Supervisor::run_inner`, in place of its own loop
 pub fn spawn_all(kids: &mut [Supervised], run_dir: &Path, run_id: u64) -> Option<super::Outcome> {
     for k in kids.iter_mut() {
         if crate::signals::requested().is_some() {

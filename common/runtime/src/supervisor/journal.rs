@@ -103,13 +103,20 @@ impl Journal {
         drop((trajectory, cycles));
         if !in_order {
             let path = dir.join(TRAJECTORY);
-            let text = std::fs::read_to_string(&path)?;
+            let text = read_record_file(&path)?;
             replace_file(&path, &sort_trajectory(&text))?;
         }
         let path = dir.join(CYCLES);
-        let text = std::fs::read_to_string(&path)?;
+        let text = read_record_file(&path)?;
         replace_file(&path, &sort_cycles(&text))
     }
+}
+
+/// A record file's text, read only from a regular file of at most 1 GiB (a FIFO or a
+/// device put in its place is refused, never waited on or read without end).
+fn read_record_file(path: &Path) -> std::io::Result<String> {
+    aura_model::open::read_text(path, aura_model::open::MAX_RECORD_BYTES)
+        .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e.to_string()))
 }
 
 /// Writes `text` to a temporary file beside `path`, then renames it over `path`: `path`
@@ -207,7 +214,7 @@ pub struct OnDisk {
 impl OnDisk {
     /// Reads trajectory.csv (required) and cycles.csv (optional) of `dir`.
     pub fn read(dir: &Path) -> std::io::Result<OnDisk> {
-        let trajectory = std::fs::read_to_string(dir.join(TRAJECTORY))?;
+        let trajectory = read_record_file(&dir.join(TRAJECTORY))?;
         let mut out = OnDisk::default();
         let mut rows: BTreeMap<u64, TrajectoryRow> = BTreeMap::new();
         for line in complete_lines(&trajectory).skip(1) {
@@ -219,7 +226,7 @@ impl OnDisk {
             }
         }
         out.rows = rows.into_values().collect();
-        if let Ok(cycles) = std::fs::read_to_string(dir.join(CYCLES)) {
+        if let Ok(cycles) = read_record_file(&dir.join(CYCLES)) {
             let mut lines = complete_lines(&cycles);
             let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
             let col = |n: &str| header.iter().position(|h| *h == n);

@@ -386,10 +386,6 @@ impl Supervisor<'_> {
             waitset.attach_notification(inbox.plan_sets.listener()),
         ];
         let _tick = waitset.attach_interval(Duration::from_millis(50));
-        // The SIGINT/SIGTERM handler is installed on the first wait: before any child exists.
-        if service::sleep(&waitset, Duration::ZERO)?.is_some() {
-            return Ok(Outcome::Interrupted);
-        }
         let t0 = monotonic_ns();
         let started = Instant::now();
         let (nx, nu) = outputs::dims(scene);
@@ -416,14 +412,9 @@ impl Supervisor<'_> {
         };
         let grace = Duration::from_secs_f64(f.supervision.stop_timeout_s);
         let mut kids = self.children();
-        let mut outcome = None;
-        for k in kids.iter_mut() {
-            if let Err(e) = k.spawn(self.dir, self.run_id) {
-                let why = format!("cannot start {} ({}): {e}", k.module.name(), k.program.display());
-                outcome = Some(Outcome::ServiceFailed(why));
-                break;
-            }
-        }
+        // A signal before or during the starts (its handler is installed in main) ends
+        // the run here, with its summary.
+        let outcome = children::spawn_all(&mut kids, self.dir, self.run_id);
         let outcome = match outcome {
             Some(o) => o,
             None => match self.watch(&bus, &waitset, &beats, &inbox, &health, &mut kids, &mut rec, started) {
