@@ -1478,6 +1478,18 @@ fn rows() -> Vec<Row> {
         flag_refused(LAUNCH_OUT_REFUSED, "/proc/aura-bad-input", ""),
     ));
     add(l("an extra argument", &["launch", "{scenario}", "extra"], flag_refused(&[USAGE], "extra", "unexpected")));
+    // Paths as the OS gives them: a non-UTF-8 scenario is a path (missing here); a
+    // non-UTF-8 run directory is refused, since the group's processes get it as text.
+    add(l(
+        "a non-UTF-8 scenario path",
+        &["launch", "{non-utf8}", "--out", "{out}"],
+        flag_refused(&[LAUNCH_BAD_SCENARIO], "", "No such file"),
+    ));
+    add(l(
+        "--out a non-UTF-8 run directory",
+        &["launch", "{scenario}", "--out", "{non-utf8}"],
+        flag_refused(&[6], "", "the path is not UTF-8"),
+    ));
     add(l(
         "--out twice",
         &["launch", "{scenario}", "--out", "{out}", "--out", "{out}"],

@@ -47,19 +47,23 @@ impl ServiceArgs {
         ]
     }
 
-    /// Parses what [`ServiceArgs::to_argv`] wrote.
-    pub fn parse(argv: impl IntoIterator<Item = String>) -> Result<ServiceArgs> {
-        let mut it = argv.into_iter();
+    /// Parses what [`ServiceArgs::to_argv`] wrote (paths may be any bytes; the rest text).
+    pub fn parse<A: Into<std::ffi::OsString>>(argv: impl IntoIterator<Item = A>) -> Result<ServiceArgs> {
+        let mut it = argv.into_iter().map(Into::into);
         let (mut run_dir, mut run_id, mut prefix, mut root) = (None, None, None, None);
         while let Some(flag) = it.next() {
+            let flag = flag.to_string_lossy().into_owned();
             let value = it.next().ok_or_else(|| other(format!("{flag} needs a value")))?;
+            let text =
+                || value.to_str().map(str::to_string).ok_or_else(|| other(format!("{flag}: not UTF-8: {value:?}")));
             match flag.as_str() {
-                "--run-dir" => run_dir = Some(PathBuf::from(value)),
+                "--run-dir" => run_dir = Some(PathBuf::from(&value)),
                 "--run-id" => {
-                    run_id = Some(value.parse().map_err(|_| other(format!("--run-id: not a number: {value}")))?)
+                    let v = text()?;
+                    run_id = Some(v.parse().map_err(|_| other(format!("--run-id: not a number: {v}")))?)
                 }
-                "--prefix" => prefix = Some(value),
-                "--root" => root = Some(PathBuf::from(value)),
+                "--prefix" => prefix = Some(text()?),
+                "--root" => root = Some(PathBuf::from(&value)),
                 _ => return Err(other(format!("unknown argument {flag}"))),
             }
         }
@@ -281,7 +285,7 @@ pub fn main_of(module: Module, body: fn(Ctx) -> Result<Exit>) -> std::process::E
         }
     }
     let run = || -> Result<Exit> {
-        let args = ServiceArgs::parse(std::env::args().skip(1))?;
+        let args = ServiceArgs::parse(std::env::args_os().skip(1))?;
         let ctx = Ctx::open(module, args)?;
         body(ctx)
     };

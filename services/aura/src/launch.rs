@@ -1,7 +1,7 @@
 //! `aura launch SCENARIO.toml [--out DIR]`: runs a scenario as the multi-process runtime.
 //! The `aura` process becomes `aura-supervisor` (exec), so signals, the exit code and the
 //! process tree are exactly the supervisor's: 0 goal reached, 2 bad scenario, 3 goal not
-//! reached, 4 a service failed, 5 bridge fault, 6 run directory refused, 130 interrupted,
+//! reached, 4 a service failed, 5 bridge fault, 6 run directory refused, 7 records could not be written, 130 interrupted,
 //! 1 internal error. While the run goes on, its progress (cycle, cost so far, fallbacks) is
 //! on stderr: one line redrawn on a terminal, a line every 100 cycles elsewhere.
 use anyhow::{Context, Result};

@@ -97,6 +97,10 @@ pub fn launch_with(scenario_path: &Path, out: Option<&Path>, replace: bool) -> O
     let dir = out
         .map(Path::to_path_buf)
         .unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-{run_id:016x}", scenario.file.name)));
+    // The group's processes get the run directory as text.
+    if std::path::absolute(&dir).ok().and_then(|d| d.to_str().map(drop)).is_none() {
+        return Outcome::RunDirRefused(format!("{}: the path is not UTF-8", dir.display()));
+    }
     // Held (locked) until this function returns.
     let held = match rundir::take(&dir, replace) {
         Ok(h) => h,
