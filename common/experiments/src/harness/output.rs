@@ -73,25 +73,40 @@ pub(super) fn write_all(
 }
 
 /// The budgets of each base scenario, as the runtime read them in its first trial (the
-/// restart baseline's own threshold and one-Δt budget are in its cells, not here).
+/// restart baseline's own threshold and one-Δt budget are in its cells, not here). Where
+/// that trial's run directory is gone (results/ commits no run directories), the settings
+/// the directory's summary.json already records for the scenario are kept: they are the
+/// configuration the trials ran with, not something computed from them.
 fn settings_of(dir: &Path, trials: &[TrialRow]) -> serde_json::Value {
+    let recorded = recorded_settings(dir);
     let mut by_scenario = serde_json::Map::new();
     for t in trials {
         if !by_scenario.contains_key(&t.scenario) {
-            by_scenario.insert(t.scenario.clone(), scenario_settings(dir, t));
+            let settings = scenario_settings(dir, t)
+                .or_else(|| recorded.get(&t.scenario).cloned())
+                .unwrap_or(serde_json::Value::Null);
+            by_scenario.insert(t.scenario.clone(), settings);
         }
     }
     serde_json::Value::Object(by_scenario)
 }
 
-fn scenario_settings(dir: &Path, t: &TrialRow) -> serde_json::Value {
+/// The `settings` of an existing summary.json in `dir` (empty when there is none).
+fn recorded_settings(dir: &Path) -> serde_json::Map<String, serde_json::Value> {
+    let path = dir.join("summary.json");
+    aura_model::open::read_text(&path, aura_model::open::MAX_RECORD_BYTES)
+        .ok()
+        .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
+        .and_then(|v| v.get("settings").and_then(|s| s.as_object()).cloned())
+        .unwrap_or_default()
+}
+
+fn scenario_settings(dir: &Path, t: &TrialRow) -> Option<serde_json::Value> {
     let scenario = dir.join(&t.run_dir).join("scenario.toml");
     let text = aura_model::open::read_text(&scenario, aura_model::open::MAX_CONFIG_BYTES);
-    let Some(table) = text.ok().and_then(|s| s.parse::<toml::Table>().ok()) else {
-        return serde_json::Value::Null;
-    };
+    let table = text.ok().and_then(|s| s.parse::<toml::Table>().ok())?;
     let get = |a: &str, b: &str| table.get(a).and_then(|v| v.get(b)).cloned();
-    serde_json::json!({
+    Some(serde_json::json!({
         "clock": table.get("clock").and_then(|v| v.as_str()),
         "replan_fraction_of_dt": get("replan", "fraction").and_then(|v| v.as_float()),
         "plans_published": get("replan", "plans").and_then(|v| v.as_integer()),
@@ -101,7 +116,7 @@ fn scenario_settings(dir: &Path, t: &TrialRow) -> serde_json::Value {
         "optimiser_steps_cap": get("optimise", "steps").and_then(|v| v.as_integer()),
         "optimiser_fraction_of_dt": get("optimise", "fraction").and_then(|v| v.as_float()),
         "max_cycles": table.get("max_cycles").and_then(|v| v.as_integer()),
-    })
+    }))
 }
 
 fn f2(x: Option<f64>) -> String {
