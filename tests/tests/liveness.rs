@@ -13,8 +13,13 @@ use std::time::{Duration, Instant};
 const PROMPT: Duration = Duration::from_secs(1);
 
 /// Ten minutes of offline planning in realtime: only cancellation can end it sooner.
-const LONG_PLAN: &[(&str, &str)] =
-    &[("clock =", "clock = \"realtime\""), ("time_scale =", "time_scale = 1.0"), ("seconds = 5.0", "seconds = 600.0")];
+/// (The wall limit holds every offline round, as a scenario must.)
+const LONG_PLAN: &[(&str, &str)] = &[
+    ("clock =", "clock = \"realtime\""),
+    ("time_scale =", "time_scale = 1.0"),
+    ("seconds = 5.0", "seconds = 600.0"),
+    ("max_wall_s", "max_wall_s = 3000.0"),
+];
 
 fn long_work_scenario(tmp: &Scratch, edits: &[(&str, &str)]) -> std::path::PathBuf {
     let path = scenario("car_two_routes.toml", edits, &tmp.0);
