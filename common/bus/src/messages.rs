@@ -261,6 +261,10 @@ pub const HOP_CANDIDATES: u32 = 16;
 /// [`Report::what`]: a module refused a message; `done` is its running count of refusals,
 /// `flags` the refused message's claimed sender.
 pub const WHAT_REFUSED: u32 = 20;
+/// [`Report::what`]: the executor took the bridge's answer to an actuation (realtime):
+/// `start_ns` = when it was due (the actuation's `end_ns`), `end_ns` = when it came,
+/// `budget` = the lateness (ns) past which it counts as late, `flags` [`FLAG_LATE`] if it was.
+pub const WHAT_ANSWER: u32 = 21;
 
 /// The name of a [`Report::what`] code (CSV and `aura trace`).
 pub fn what_name(what: u32) -> &'static str {
@@ -275,6 +279,7 @@ pub fn what_name(what: u32) -> &'static str {
         HOP_PLAN_SET => "hop:plan_set",
         HOP_CANDIDATES => "hop:candidates",
         WHAT_REFUSED => "refused",
+        WHAT_ANSWER => "answer",
         _ => "unknown",
     }
 }
@@ -282,6 +287,9 @@ pub fn what_name(what: u32) -> &'static str {
 /// [`Report::flags`]: the executor held the plant (no command by the deadline, or a
 /// rejected state).
 pub const FLAG_SAFE_HOLD: u32 = 1;
+/// [`Report::flags`] of a [`WHAT_ANSWER`]: the bridge answered later than its due time by
+/// more than `budget` ns (`bridge_timing.late` of the interval).
+pub const FLAG_LATE: u32 = 2;
 
 /// [`Report::replan`]: not a replanner's work span.
 pub const REPLAN_NONE: u32 = 0;

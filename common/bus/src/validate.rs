@@ -422,9 +422,10 @@ impl Validate for Report {
             WHAT_DECISION => by(&[Module::Synchroniser], "what = 1 (decision)")?,
             // `flags` is the refused message's claimed sender: any number.
             WHAT_REFUSED => return one_of("replan", self.replan, &[(REPLAN_NONE, "REPLAN_NONE")]),
+            WHAT_ANSWER => by(&[Module::Executor], "what = 21 (answer)")?,
             w => match hop_receivers(w) {
                 Some(receivers) => by(receivers, &format!("what = {w} ({})", what_name(w)))?,
-                None => return Err(format!("what = {w}: not a known report kind (0, 1, 10..=16, 20)")),
+                None => return Err(format!("what = {w}: not a known report kind (0, 1, 10..=16, 20, 21)")),
             },
         }
         one_of(
@@ -444,9 +445,15 @@ impl Validate for Report {
             }
             by(&[Module::Replanner], &format!("replan = {}", self.replan))?;
         }
-        bits("flags", self.flags, FLAG_SAFE_HOLD)?;
+        bits("flags", self.flags, FLAG_SAFE_HOLD | FLAG_LATE)?;
         if self.flags & FLAG_SAFE_HOLD != 0 {
             by(&[Module::Executor], "flags = 1 (safe hold)")?;
+        }
+        if self.flags & FLAG_LATE != 0 && self.what != WHAT_ANSWER {
+            return Err(format!(
+                "flags = {} (late) on a report of what = {} (only on an answer)",
+                self.flags, self.what
+            ));
         }
         Ok(())
     }
@@ -993,10 +1000,18 @@ mod tests {
                 ("unit = 2", |r| r.unit = 2),
                 ("what = 5", |r| r.what = 5),
                 ("what = 17", |r| r.what = 17),
-                ("what = 21", |r| r.what = 21),
+                ("what = 22", |r| r.what = 22),
+                ("what = 21 (answer) reported by header.sender = 3", |r| {
+                    r.what = WHAT_ANSWER;
+                    r.replan = 0
+                }),
+                ("flags = 2 (late) on a report of what = 0", |r| {
+                    r.replan = 0;
+                    r.flags = FLAG_LATE
+                }),
                 ("replan = 5", |r| r.replan = 5),
                 ("replan = 1 on a report of what = 14", |r| r.what = HOP_TARGET),
-                ("flags = 0x6", |r| r.flags = 6),
+                ("flags = 0x4", |r| r.flags = 4),
                 ("flags = 1 (safe hold) reported by header.sender = 3 (replanner)", |r| r.flags = FLAG_SAFE_HOLD),
                 ("replan = 1 reported by header.sender = 4 (optimiser)", |r| {
                     r.header.sender = Module::Optimiser as u32
@@ -1027,6 +1042,8 @@ mod tests {
         }
         let hold = Report { flags: FLAG_SAFE_HOLD, ..hop(Module::Executor, WHAT_WORK) };
         assert_eq!(hold.validate(&limits()), Ok(()));
+        let late = Report { flags: FLAG_LATE, budget: 10_000_000, ..hop(Module::Executor, WHAT_ANSWER) };
+        assert_eq!(late.validate(&limits()), Ok(()));
         // A refusal count names the refused message's claimed sender in `flags`.
         let refused = Report { header: h(Module::Optimiser, 0), what: WHAT_REFUSED, done: 7, flags: 99, ..hold };
         assert_eq!(refused.validate(&limits()), Ok(()));

@@ -50,6 +50,8 @@ impl service::SystemBody for Job {
         let wall_per_s = ctx.scenario.wall_per_plant_second();
         // A command holds the plant for one interval; anything longer is not ours.
         let max_duration_s = ctx.scenario.file.dt;
+        // Realtime: an answer this long past its due time counts as late.
+        let late_ns = scaled_ns(ctx.scenario.file.bridge_timing.late * ctx.scenario.file.dt, wall_per_s);
         let commands = ctx.bus.inbox::<Command>(&names::COMMAND)?;
         let plant = ctx.bus.inbox::<PlantState>(&names::PLANT_STATE)?;
         let actuate = ctx.bus.outbox::<Actuation>(&names::ACTUATION)?;
@@ -61,6 +63,8 @@ impl service::SystemBody for Job {
         // The cycle whose actuation the plant has yet to answer: one answer per actuation,
         // so a state for any other cycle (stale, repeated or forged) is refused.
         let mut awaiting: Option<u64> = None;
+        // When the answer to the actuation in flight is due (realtime; 0: at once or lockstep).
+        let mut due_ns = 0u64;
         // Set by the first refused bridge state; the plant stays stopped from then on.
         let mut fault: Option<String> = None;
         let hold = |cycle: u64, why: &str| -> Result<()> {
@@ -119,6 +123,8 @@ impl service::SystemBody for Job {
                     at => at.min(one_interval),
                 };
                 awaiting = Some(cycle);
+                // An answer at once (a hold) is due when the actuation leaves.
+                due_ns = if realtime { end_ns.max(received) } else { 0 };
                 actuate.send(Actuation {
                     header: ctx.bus.header(cycle),
                     mode: c.mode,
@@ -149,6 +155,23 @@ impl service::SystemBody for Job {
                 awaiting = None;
                 let _span = tracing::info_span!("cycle", module = "executor", cycle = p.header.cycle).entered();
                 ctx.report_hop(p.header.cycle, HOP_PLANT_STATE, p.header.stamp_ns, received);
+                if due_ns > 0 {
+                    let late = received.saturating_sub(due_ns) > late_ns;
+                    if late {
+                        let ms = received.saturating_sub(due_ns) as f64 * 1e-6;
+                        tracing::warn!(cycle = p.header.cycle, late_ms = ms, "the bridge answered late");
+                    }
+                    ctx.report(Report {
+                        header: ctx.bus.header(p.header.cycle),
+                        unit: UNIT_NANOSECONDS,
+                        what: WHAT_ANSWER,
+                        start_ns: due_ns,
+                        end_ns: received,
+                        budget: late_ns,
+                        flags: if late { FLAG_LATE } else { 0 },
+                        ..Report::default()
+                    });
+                }
                 let status = match check_state(&p.state, NX) {
                     Ok(()) => OBS_OK,
                     Err(why) => {
@@ -169,7 +192,11 @@ impl service::SystemBody for Job {
                 })?;
             }
             if deadline_ns > 0 && monotonic_ns() > deadline_ns {
-                hold(cycle + 1, "no command by the deadline")?;
+                let why = match awaiting {
+                    Some(k) => format!("no command by the deadline: the bridge has not answered cycle {k}"),
+                    None => "no command by the deadline".to_string(),
+                };
+                hold(cycle + 1, &why)?;
                 deadline_ns = 0;
             }
             Ok(Step::by(deadline_ns, cycle))

@@ -228,6 +228,29 @@ impl Default for Supervision {
     }
 }
 
+/// How late the bridge may answer an actuation (realtime), in intervals (Δt × time_scale of
+/// wall time); each field optional: the defaults below.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BridgeTiming {
+    /// An answer later than its due time by more than this counts as late (`late_answers`).
+    pub late: f64,
+    /// An answer later than this ends the run as a bridge fault (exit 5).
+    pub tolerance: f64,
+}
+
+/// Defaults of [`BridgeTiming`]: a tenth of an interval is far beyond a bus hop (under a
+/// millisecond) yet small beside the interval; by two intervals late the executor has held
+/// the plant for a whole interval and the control loop has lost its schedule.
+pub const DEFAULT_LATE_INTERVALS: f64 = 0.1;
+pub const DEFAULT_TOLERANCE_INTERVALS: f64 = 2.0;
+
+impl Default for BridgeTiming {
+    fn default() -> Self {
+        BridgeTiming { late: DEFAULT_LATE_INTERVALS, tolerance: DEFAULT_TOLERANCE_INTERVALS }
+    }
+}
+
 /// A scenario as written in its file (paths relative to it).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -270,6 +293,8 @@ pub struct ScenarioFile {
     pub limits: Limits,
     #[serde(default)]
     pub supervision: Supervision,
+    #[serde(default)]
+    pub bridge_timing: BridgeTiming,
     /// An iceoryx2 config file to start from (QoS defaults), relative to the scenario.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub iceoryx2_config: Option<PathBuf>,
@@ -440,7 +465,9 @@ fn absolute(base: &Path, p: &Path) -> PathBuf {
         p.to_path_buf()
     } else {
         let joined = base.join(p);
-        std::fs::canonicalize(&joined).unwrap_or(joined)
+        // A missing file stays absolute too: a relative result would be joined to the
+        // scenario's directory a second time by whoever reads it (`runs/runs/./x.py`).
+        std::fs::canonicalize(&joined).or_else(|_| std::path::absolute(&joined)).unwrap_or(joined)
     }
 }
 
@@ -819,6 +846,18 @@ fn check(f: &ScenarioFile, path: &Path) -> Result<(), ScenarioError> {
         return e(
             "supervision.log_cap_mib",
             format!("must be from {MIN_LOG_CAP_MIB} (64 KiB) to {MAX_LOG_CAP_MIB} MiB, got {}", s.log_cap_mib),
+        );
+    }
+    let t = &f.bridge_timing;
+    for (field, v) in [("bridge_timing.late", t.late), ("bridge_timing.tolerance", t.tolerance)] {
+        if !(v.is_finite() && (0.0..=1e6).contains(&v)) {
+            return e(field, format!("must be a number of intervals from 0 to 1e6, got {v}"));
+        }
+    }
+    if t.late > t.tolerance {
+        return e(
+            "bridge_timing.late",
+            format!("{} intervals is more than bridge_timing.tolerance ({} intervals)", t.late, t.tolerance),
         );
     }
     if f.clock == ClockMode::Realtime {

@@ -26,8 +26,7 @@ pub struct TraceArgs {
 
 /// Runs `aura-supervisor --rebuild DIR` (the runtime lives in the supervisor's crate).
 fn rebuild(dir: &std::path::Path) -> Result<()> {
-    let exe = std::env::current_exe().context("cannot find the aura executable")?;
-    let supervisor = exe.with_file_name("aura-supervisor");
+    let supervisor = crate::launch::sibling("aura-supervisor", None)?;
     let status = std::process::Command::new(&supervisor).arg("--rebuild").arg(dir).status().with_context(|| {
         format!("cannot start {} (build it with `cargo build -p aura-supervisor`)", supervisor.display())
     })?;
@@ -85,6 +84,10 @@ fn durations(csv: &str) -> Result<BTreeMap<(String, String), Vec<f64>>> {
     let (m, w, d) = (csv.col("module")?, csv.col("what")?, csv.col("duration_us")?);
     let mut out: BTreeMap<(String, String), Vec<f64>> = BTreeMap::new();
     for (i, f) in csv.rows.iter().enumerate() {
+        if f[w] == "answer" {
+            // Not a span: the bridge's answer against its due time (`answers`).
+            continue;
+        }
         let v: f64 = parse(i, "duration", f[d])?;
         // A hop is named by its message; the receiver is in the module column.
         let key = if f[w].starts_with("hop:") {
@@ -95,6 +98,47 @@ fn durations(csv: &str) -> Result<BTreeMap<(String, String), Vec<f64>>> {
         out.entry(key).or_default().push(v);
     }
     Ok(out)
+}
+
+/// cycles.csv's late bit on an answer row (`aura_bus::FLAG_LATE`).
+const FLAG_LATE: u32 = 2;
+
+/// The bridge's answers from cycles.csv text: each one's time past its due time, ms
+/// (negative: early), and whether the executor flagged it late.
+fn answers(csv: &str) -> Result<Vec<(f64, bool)>> {
+    let csv = Csv::parse(csv)?;
+    let (w, start, end, flags) = (csv.col("what")?, csv.col("start_s")?, csv.col("end_s")?, csv.col("flags")?);
+    let mut out = Vec::new();
+    for (i, f) in csv.rows.iter().enumerate().filter(|(_, f)| f[w] == "answer") {
+        let (due, came): (f64, f64) = (parse(i, "start_s", f[start])?, parse(i, "end_s", f[end])?);
+        let bits: u32 = parse(i, "flags", f[flags])?;
+        out.push(((came - due) * 1e3, bits & FLAG_LATE != 0));
+    }
+    Ok(out)
+}
+
+/// The answers' table: how many, how many late, and the percentiles of answer − due.
+fn answers_table(answers: &[(f64, bool)]) -> String {
+    let mut v: Vec<f64> = answers.iter().map(|a| a.0).collect();
+    v.sort_by(f64::total_cmp);
+    let late = answers.iter().filter(|a| a.1).count();
+    format!(
+        "bridge answer − due time (ms; negative = early)\n{:>7} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9}\n{:>7} {:>7} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2}\n",
+        "answers",
+        "late",
+        "min",
+        "p50",
+        "p95",
+        "p99",
+        "max",
+        v.len(),
+        late,
+        v[0],
+        quantile(&v, 0.50),
+        quantile(&v, 0.95),
+        quantile(&v, 0.99),
+        v[v.len() - 1]
+    )
 }
 
 /// The table `aura trace` prints.
@@ -123,6 +167,7 @@ fn table(groups: &BTreeMap<(String, String), Vec<f64>>) -> String {
 pub fn run(args: TraceArgs) -> Result<ExitCode> {
     let mut groups: BTreeMap<(String, String), Vec<f64>> = BTreeMap::new();
     let mut splits: BTreeMap<&'static str, Vec<replan::Split>> = BTreeMap::new();
+    let mut answered = Vec::new();
     if args.rebuild {
         for dir in &args.run_dirs {
             rebuild(dir)?;
@@ -134,6 +179,7 @@ pub fn run(args: TraceArgs) -> Result<ExitCode> {
         for (k, v) in durations(&csv).with_context(|| path.display().to_string())? {
             groups.entry(k).or_default().extend(v);
         }
+        answered.extend(answers(&csv).with_context(|| path.display().to_string())?);
         for (k, v) in replan::splits(&csv).with_context(|| path.display().to_string())? {
             splits.entry(k).or_default().extend(v);
         }
@@ -142,6 +188,9 @@ pub fn run(args: TraceArgs) -> Result<ExitCode> {
         bail!("no spans recorded in {} run(s)", args.run_dirs.len());
     }
     print!("{}", table(&groups));
+    if !answered.is_empty() {
+        print!("\n{}", answers_table(&answered));
+    }
     if !splits.is_empty() {
         print!("\n{}", replan::table(&splits));
     }
@@ -169,5 +218,24 @@ mod tests {
         // A row still being written (a live run) is not read.
         let live = format!("{csv}7,executor,hop:comm");
         assert_eq!(durations(&live).unwrap()[&("synchroniser".to_string(), "decision".to_string())].len(), 100);
+    }
+
+    #[test]
+    fn answers_are_measured_against_their_due_time_not_pooled_with_spans() {
+        let mut csv = String::from("cycle,module,what,start_s,end_s,duration_us,budget,unit,done,flags\n");
+        for i in 1..=10 {
+            // Cycles 1–8 early by 0.5 ms, 9 and 10 late by 150 ms.
+            let (end, flags) = if i > 8 { (1.150, 2) } else { (0.9995, 0) };
+            csv += &format!("{i},executor,answer,1.0,{end},0,10000000,ns,0,{flags}\n");
+        }
+        assert!(durations(&csv).unwrap().is_empty());
+        let a = answers(&csv).unwrap();
+        assert_eq!(a.iter().filter(|x| x.1).count(), 2);
+        let t = answers_table(&a);
+        assert!(t.contains("answer − due"), "{t}");
+        let row = t.lines().nth(2).unwrap();
+        let cols: Vec<f64> = row.split_whitespace().map(|x| x.parse().unwrap()).collect();
+        assert_eq!(cols[..2], [10.0, 2.0]);
+        assert!((cols[2] + 0.5).abs() < 1e-6 && (cols[6] - 150.0).abs() < 1e-6, "{row}");
     }
 }

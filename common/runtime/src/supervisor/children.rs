@@ -252,6 +252,57 @@ impl Supervised {
     }
 }
 
+/// Lines of a log's tail a failure message quotes, and the most characters of each.
+const TAIL_LINES: usize = 3;
+const TAIL_LINE_CHARS: usize = 240;
+
+impl Supervised {
+    /// For a failure message: where the current process's output is, and its last lines
+    /// (what a program that failed at once printed: a missing module, a bad path).
+    pub fn log_words(&self) -> String {
+        let Some(log) = &self.log else { return String::new() };
+        let lines = last_lines(log, TAIL_LINES);
+        if lines.is_empty() {
+            return format!("; its log {} is empty", log.display());
+        }
+        let quoted: Vec<String> = lines.iter().map(|l| format!("\"{l}\"")).collect();
+        format!("; see {}, which ends: {}", log.display(), quoted.join(" / "))
+    }
+}
+
+/// The last `n` non-blank lines of the last 16 KiB of `path`, each cut to
+/// [`TAIL_LINE_CHARS`] characters.
+fn last_lines(path: &Path, n: usize) -> Vec<String> {
+    use std::io::{Seek, SeekFrom};
+    let Ok(mut f) = std::fs::File::open(path) else { return Vec::new() };
+    let len = f.metadata().map(|m| m.len()).unwrap_or(0);
+    if f.seek(SeekFrom::Start(len.saturating_sub(16 << 10))).is_err() {
+        return Vec::new();
+    }
+    let mut tail = Vec::new();
+    if f.take(16 << 10).read_to_end(&mut tail).is_err() {
+        return Vec::new();
+    }
+    let text = String::from_utf8_lossy(&tail);
+    let mut lines: Vec<String> = text
+        .lines()
+        .rev()
+        .map(str::trim_end)
+        .filter(|l| !l.trim().is_empty())
+        .take(n)
+        .map(|l| {
+            let cut: String = l.chars().take(TAIL_LINE_CHARS).collect();
+            if cut.len() < l.len() {
+                cut + "…"
+            } else {
+                cut
+            }
+        })
+        .collect();
+    lines.reverse();
+    lines
+}
+
 /// From `needle` on, the last line of the last 16 KiB of `path` that holds it.
 fn last_line_with(path: &Path, needle: &str) -> Option<String> {
     use std::io::{Seek, SeekFrom};
@@ -273,17 +324,21 @@ pub fn spawn_all(kids: &mut [Supervised], run_dir: &Path, run_id: u64) -> Option
             return Some(super::Outcome::Interrupted);
         }
         if let Err(e) = k.spawn(run_dir, run_id) {
-            let why = format!("cannot start {} ({}): {e}", k.module.name(), k.program.display());
+            let hint = match k.module {
+                Module::Bridge => " (the scenario's `bridge`: a path is relative to the scenario's directory, a bare name is looked up on PATH)",
+                _ => " (the runtime's binaries are found in $AURA_BIN_DIR or beside aura-supervisor)",
+            };
+            let why = format!("cannot start {} ({}): {e}{hint}", k.module.name(), k.program.display());
             return Some(super::Outcome::ServiceFailed(why));
         }
     }
     None
 }
 
-/// Whether `program` is one of ours (beside the supervisor): it caps its own log.
+/// Whether `program` is one of ours (in the runtime's binary directory): it caps its own log.
 fn is_ours(program: &Path) -> bool {
-    let here = std::env::current_exe().ok().and_then(|p| p.parent().map(Path::to_path_buf));
-    here.is_some_and(|h| program.parent() == Some(h.as_path()))
+    let here = super::bin_dir();
+    program.parent() == Some(here.as_path())
         && program.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("aura-"))
 }
 

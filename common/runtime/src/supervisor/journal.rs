@@ -209,6 +209,38 @@ pub struct OnDisk {
     pub safe_holds: u64,
     /// The latest end of any span in cycles.csv (seconds since the supervisor's start).
     pub last_end_s: f64,
+    /// The bridge's answers against their due times (the executor's answer rows).
+    pub answers: Answers,
+}
+
+/// The bridge's answers as cycles.csv has them (realtime; none in lockstep).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Answers {
+    /// Answer rows.
+    pub count: u64,
+    /// Those flagged late (more than `bridge_timing.late` of an interval past due).
+    pub late: u64,
+    /// The first and the last cycle answered late.
+    pub first_late: Option<u64>,
+    pub last_late: Option<u64>,
+    /// The largest lateness of any answer (0 when every one was on time), ms, and its cycle.
+    pub max_lateness_ms: f64,
+    pub max_cycle: Option<u64>,
+}
+
+impl Answers {
+    fn add(&mut self, cycle: u64, lateness_ms: f64, late: bool) {
+        self.count += 1;
+        if late {
+            self.late += 1;
+            self.first_late = Some(self.first_late.map_or(cycle, |c| c.min(cycle)));
+            self.last_late = Some(self.last_late.map_or(cycle, |c| c.max(cycle)));
+        }
+        if lateness_ms > self.max_lateness_ms {
+            self.max_lateness_ms = lateness_ms;
+            self.max_cycle = Some(cycle);
+        }
+    }
 }
 
 impl OnDisk {
@@ -230,11 +262,19 @@ impl OnDisk {
             let mut lines = complete_lines(&cycles);
             let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
             let col = |n: &str| header.iter().position(|h| *h == n);
-            if let (Some(flags), Some(end), Some(module), Some(what)) =
-                (col("flags"), col("end_s"), col("module"), col("what"))
+            if let (Some(flags), Some(end), Some(module), Some(what), Some(took)) =
+                (col("flags"), col("end_s"), col("module"), col("what"), col("duration_us"))
             {
                 for l in lines {
                     let f: Vec<&str> = l.split(',').collect();
+                    if f.get(module) == Some(&"executor") && f.get(what) == Some(&"answer") {
+                        let cycle = f.first().and_then(|x| x.parse::<u64>().ok());
+                        let us = f.get(took).and_then(|x| x.parse::<f64>().ok()).filter(|x| x.is_finite());
+                        let bits = f.get(flags).and_then(|x| x.parse::<u32>().ok());
+                        if let (Some(cycle), Some(us), Some(bits)) = (cycle, us, bits) {
+                            out.answers.add(cycle, us * 1e-3, bits & FLAG_LATE != 0);
+                        }
+                    }
                     // Only the executor's work rows flag holds (a refusal row's flags are the
                     // refused message's claimed sender).
                     let hold_row = f.get(module) == Some(&"executor") && f.get(what) == Some(&"work");

@@ -33,7 +33,12 @@ use std::time::{Duration, Instant};
 /// supervisor was not running.
 const PAUSE_NOTICED: Duration = Duration::from_secs(2);
 
-/// The executables of the built-in services, found beside the supervisor's own.
+/// A module without its first heartbeat this long is said to be waited for, and again
+/// every `WAIT_NOTE_EVERY`.
+const WAIT_NOTE_FIRST: Duration = Duration::from_secs(2);
+const WAIT_NOTE_EVERY: Duration = Duration::from_secs(5);
+
+/// The executables of the built-in services, found in [`bin_dir`].
 pub fn service_program(module: Module) -> PathBuf {
     let name = match module {
         Module::Bridge => "aura-sim-bridge".to_string(),
@@ -56,12 +61,22 @@ pub fn has_planner(strategy: Strategy) -> bool {
     strategy != Strategy::Mppi
 }
 
+/// The environment variable naming the directory of the runtime's binaries (`aura launch
+/// --bin-dir` sets it); without it they are beside the supervisor's own executable.
+pub const BIN_DIR_ENV: &str = "AURA_BIN_DIR";
+
+/// Where the built-in services' binaries are: `$AURA_BIN_DIR`, else the supervisor's own
+/// directory.
+pub fn bin_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os(BIN_DIR_ENV).filter(|d| !d.is_empty()) {
+        let d = PathBuf::from(d);
+        return std::path::absolute(&d).unwrap_or(d);
+    }
+    std::env::current_exe().ok().and_then(|p| p.parent().map(Path::to_path_buf)).unwrap_or_else(|| PathBuf::from("."))
+}
+
 fn beside_supervisor(name: &str) -> PathBuf {
-    let dir = std::env::current_exe()
-        .ok()
-        .and_then(|p| p.parent().map(Path::to_path_buf))
-        .unwrap_or_else(|| PathBuf::from("."));
-    dir.join(name)
+    bin_dir().join(name)
 }
 
 /// A run id no other run on this host shares.
@@ -336,8 +351,9 @@ impl Supervisor<'_> {
         let max = self.scenario.file.supervision.max_restarts;
         let bridge = match &self.scenario.file.bridge {
             BridgeSpec::Command(argv) => {
-                let base = self.scenario.source.parent().unwrap_or(Path::new("."));
-                let program = if argv[0].contains('/') { base.join(&argv[0]) } else { PathBuf::from(&argv[0]) };
+                // A path is already absolute (resolved against the scenario's directory when
+                // it was read); a bare name is looked up on PATH.
+                let program = PathBuf::from(&argv[0]);
                 let mut a: Vec<String> = argv[1..].to_vec();
                 a.extend(args.iter().cloned());
                 Supervised::new(Module::Bridge, program, a, 0)
@@ -466,6 +482,12 @@ impl Supervisor<'_> {
             receipts: Some(&receipts),
             paused_s: self.paused.get().as_secs_f64(),
         };
+        // A goal reached with a late bridge is no plain success: the outcome says so.
+        if outcome == Outcome::Goal {
+            if let Some(late) = journal::OnDisk::read(self.dir).ok().and_then(|d| outputs::late_words(&d.answers)) {
+                outcome = Outcome::GoalLate(late);
+            }
+        }
         if let Err(e) = outputs::write_summary(self.dir, scene, &heard, &Ending::of(&outcome), wall, &restarts) {
             failed(&mut outcome, "summary.json or picture.svg", e);
             return Ok(outcome);
@@ -506,6 +528,7 @@ impl Supervisor<'_> {
             let _ = health.send(Health { header: bus.header(0), module: m as u32, state, pid, _pad: 0 });
         };
         let mut last_turn = Instant::now();
+        let mut next_wait_note = WAIT_NOTE_FIRST;
         loop {
             if service::sleep(waitset, Duration::from_millis(50))?.is_some() {
                 tracing::warn!("signal received: stopping the group");
@@ -562,6 +585,22 @@ impl Supervisor<'_> {
             }
             let mut failed = None;
             let secs = f.supervision.health_timeout_s;
+            // The wait for a first heartbeat is said, with its limit, so a slow or broken
+            // start is not silence.
+            let waiting: Vec<&str> = kids.iter().filter(|k| k.running() && !k.up).map(|k| k.module.name()).collect();
+            let waited = kids.iter().filter(|k| k.running() && !k.up).map(|k| k.started.elapsed()).max();
+            match waited {
+                Some(w) if w >= next_wait_note => {
+                    crate::telemetry::say(format_args!(
+                        "aura: waiting for the first heartbeat of {}: {:.0} s of {secs} s (supervision.health_timeout_s)",
+                        waiting.join(", "),
+                        w.as_secs_f64()
+                    ));
+                    next_wait_note = w + WAIT_NOTE_EVERY;
+                }
+                None => next_wait_note = WAIT_NOTE_FIRST,
+                _ => {}
+            }
             for k in kids.iter_mut() {
                 if let Some(status) = k.reap() {
                     tracing::warn!(module = k.module.name(), pid = k.pid, %status, "exited");
@@ -569,11 +608,13 @@ impl Supervisor<'_> {
                     Group::cleanup_dead_nodes(bus.config());
                     let killed_for = k.killed_for.take();
                     if !k.schedule_restart(backoff) {
+                        let words = k.log_words();
                         failed = Some(match killed_for {
-                            Some(why) => {
-                                format!("{} {why}; it was killed ({status}) and may not be restarted", k.module.name())
-                            }
-                            None => format!("{} exited ({status}) and may not be restarted", k.module.name()),
+                            Some(why) => format!(
+                                "{} {why}; it was killed ({status}) and may not be restarted{words}",
+                                k.module.name()
+                            ),
+                            None => format!("{} exited ({status}) and may not be restarted{words}", k.module.name()),
                         });
                     } else {
                         tracing::info!(module = k.module.name(), restart = k.restarts, "restart scheduled");

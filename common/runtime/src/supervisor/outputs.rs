@@ -14,6 +14,9 @@ use std::path::Path;
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Outcome {
     Goal,
+    /// The goal was reached, but the bridge answered late (within the tolerance): what and
+    /// when ([`late_words`]). Exit 0, never said as a plain success.
+    GoalLate(String),
     /// Cycle or time limit, or no plan: the goal was not reached.
     NotReached(String),
     BadScenario(String),
@@ -32,7 +35,7 @@ pub enum Outcome {
 impl Outcome {
     pub fn exit_code(&self) -> u8 {
         match self {
-            Outcome::Goal => 0,
+            Outcome::Goal | Outcome::GoalLate(_) => 0,
             Outcome::Internal(_) => 1,
             Outcome::BadScenario(_) => 2,
             Outcome::NotReached(_) => 3,
@@ -47,6 +50,7 @@ impl Outcome {
     pub fn describe(&self) -> String {
         match self {
             Outcome::Goal => "goal reached".into(),
+            Outcome::GoalLate(late) => format!("goal reached; {late}"),
             Outcome::NotReached(why) => format!("goal not reached: {why}"),
             Outcome::BadScenario(why) => format!("bad scenario: {why}"),
             Outcome::RunDirRefused(why) => format!("run directory refused: {why}"),
@@ -220,7 +224,7 @@ impl Ending {
         Ending {
             outcome: outcome.describe(),
             exit_code: Some(outcome.exit_code()),
-            reached_goal: *outcome == Outcome::Goal,
+            reached_goal: matches!(outcome, Outcome::Goal | Outcome::GoalLate(_)),
         }
     }
 }
@@ -324,6 +328,18 @@ pub fn summary_json(
         "restarts": restarts.values().sum::<u32>(),
         "service_restarts": restarts,
     });
+    let a = &disk.answers;
+    summary["late_answers"] = a.late.into();
+    // Measured in realtime only: lockstep has no due times.
+    summary["max_lateness_ms"] = if a.count > 0 { a.max_lateness_ms.into() } else { serde_json::Value::Null };
+    if a.late > 0 {
+        summary["late_answer_cycles"] = serde_json::json!({
+            "answers": a.count,
+            "first": a.first_late,
+            "last": a.last_late,
+            "latest_at": a.max_cycle,
+        });
+    }
     if let Some(n) = heard.refused {
         summary["refused_messages"] = n.into();
     }
@@ -401,6 +417,24 @@ pub fn write_summary(
     Ok(disk.rows.len())
 }
 
+/// What the bridge's late answers were, if any: how many of how many, in which cycles, and
+/// the worst lateness.
+pub fn late_words(a: &super::journal::Answers) -> Option<String> {
+    if a.late == 0 {
+        return None;
+    }
+    let span = match (a.first_late, a.last_late) {
+        (Some(x), Some(y)) if x != y => format!("cycles {x}–{y}"),
+        (Some(x), _) => format!("cycle {x}"),
+        _ => "cycles ?".to_string(),
+    };
+    let worst = a.max_cycle.map(|k| format!(" at cycle {k}")).unwrap_or_default();
+    Some(format!(
+        "the bridge answered late {} of {} times ({span}; at most {:.0} ms after its due time{worst})",
+        a.late, a.count, a.max_lateness_ms
+    ))
+}
+
 /// One plain line of a run's summary.json: goal or not, cycles, wall time, executed cost
 /// against the first plan's, mean tracking error, fallbacks.
 pub fn plain_summary(summary: &serde_json::Value) -> String {
@@ -413,9 +447,28 @@ pub fn plain_summary(summary: &serde_json::Value) -> String {
         Some(n) if n > 0 => format!("; {n} cycle records lost (see summary.json records.gaps)"),
         _ => String::new(),
     };
+    // A goal reached with a late bridge says so in its outcome: said once, at the end.
+    let outcome = summary["outcome"].as_str().unwrap_or("?");
+    let outcome = outcome.split("; the bridge answered late").next().unwrap_or(outcome);
+    let late = match summary["late_answers"].as_u64() {
+        Some(n) if n > 0 => {
+            let c = &summary["late_answer_cycles"];
+            let span = match (c["first"].as_u64(), c["last"].as_u64()) {
+                (Some(a), Some(b)) if a != b => format!("cycles {a}–{b}"),
+                (Some(a), _) => format!("cycle {a}"),
+                _ => "cycles ?".to_string(),
+            };
+            let of = c["answers"].as_u64().map(|m| format!(" of {m}")).unwrap_or_default();
+            let worst = c["latest_at"].as_u64().map(|k| format!(" at cycle {k}")).unwrap_or_default();
+            format!(
+                "; the bridge answered late {n}{of} times ({span}; at most {:.0} ms after its due time{worst})",
+                num("max_lateness_ms").unwrap_or(f64::NAN)
+            )
+        }
+        _ => String::new(),
+    };
     format!(
-        "{} in {} cycles, {:.2} s wall; executed cost {:.2}{first}; mean tracking error {:.4}; fallbacks {}{lost}",
-        summary["outcome"].as_str().unwrap_or("?"),
+        "{outcome} in {} cycles, {:.2} s wall; executed cost {:.2}{first}; mean tracking error {:.4}; fallbacks {}{late}{lost}",
         summary["cycles"],
         num("wall_time_s").unwrap_or(f64::NAN),
         num("cost").unwrap_or(f64::NAN),
@@ -442,6 +495,17 @@ mod tests {
         let mut lossy = v.clone();
         lossy["records"] = serde_json::json!({"missing": 3});
         assert!(plain_summary(&lossy).ends_with("fallbacks 1; 3 cycle records lost (see summary.json records.gaps)"));
+        let mut late = v.clone();
+        late["late_answers"] = 24.into();
+        late["max_lateness_ms"] = 152.4.into();
+        late["late_answer_cycles"] = serde_json::json!({"answers": 30, "first": 3, "last": 26, "latest_at": 9});
+        assert!(
+            plain_summary(&late).ends_with(
+                "fallbacks 1; the bridge answered late 24 of 30 times (cycles 3–26; at most 152 ms after its due time at cycle 9)"
+            ),
+            "{}",
+            plain_summary(&late)
+        );
         let mut no_plan = v.clone();
         no_plan["first_plan_cost"] = serde_json::Value::Null;
         assert!(plain_summary(&no_plan).contains("executed cost 23.77; mean"));

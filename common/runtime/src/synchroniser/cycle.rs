@@ -196,6 +196,37 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
         scaled_ns(plant_s, self.scenario.file.time_scale)
     }
 
+    /// Realtime: how late past its due time the bridge's answer may come
+    /// (`bridge_timing.tolerance` intervals) before the run ends as a bridge fault.
+    pub(super) fn tolerance_ns(&self) -> u64 {
+        let f = &self.scenario.file;
+        self.wall_ns(f.bridge_timing.tolerance * f.dt)
+    }
+
+    /// Realtime: how long past its due time an answer is waited for at all. Past the
+    /// tolerance the run is over either way; the wait tells a late answer (named with its
+    /// lateness) from none.
+    pub(super) fn answer_wait_ns(&self) -> u64 {
+        self.tolerance_ns().saturating_add(self.wall_ns(self.scenario.file.dt).max(1_000_000_000))
+    }
+
+    /// Why an observation came too late to be used (realtime), if it did.
+    fn too_late(&self, c: &Cycle<NX, NU>, obs: &Observation) -> Option<String> {
+        let late = obs.received_ns.saturating_sub(c.due_ns);
+        if !self.realtime() || c.due_ns == 0 || late <= self.tolerance_ns() {
+            return None;
+        }
+        let f = &self.scenario.file;
+        let interval = self.wall_ns(f.dt).max(1) as f64;
+        Some(format!(
+            "the bridge answered cycle {} {:.0} ms late ({:.2} intervals; tolerance {})",
+            c.k,
+            late as f64 * 1e-6,
+            late as f64 / interval,
+            f.bridge_timing.tolerance
+        ))
+    }
+
     pub(super) fn is_up(&self, m: Module) -> bool {
         self.up.get(&(m as u32)).copied().unwrap_or(false)
     }
@@ -414,6 +445,10 @@ impl<'a, const NX: usize, const NU: usize, S: System<NX, NU>, P: SyncPorts> Sync
                 Err(why) => format!("the bridge sent an unusable state: {why}"),
                 Ok(()) => "the bridge sent an unusable state".to_string(),
             };
+            self.finish(&c, OUTCOME_BRIDGE_FAULT, &why)?;
+            return Ok(None);
+        }
+        if let Some(why) = self.too_late(&c, &obs) {
             self.finish(&c, OUTCOME_BRIDGE_FAULT, &why)?;
             return Ok(None);
         }

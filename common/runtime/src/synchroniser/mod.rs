@@ -141,11 +141,17 @@ impl service::SystemBody for Job {
                         cycle = sync.conclude(c)?;
                     }
                     Some(c) => {
-                        // Realtime: the plant must answer within its interval and a grace.
+                        // Realtime: an answer within the tolerance is used, a later one ends
+                        // the run by its lateness (in `conclude`), none at all ends it here.
                         if sync.realtime() && c.kind != Kind::Offline && c.obs.is_none() && c.due_ns > 0 {
-                            let grace = sync.wall_ns(f.dt).max(500_000_000);
-                            if monotonic_ns() > deadline_after(c.due_ns, grace) {
-                                sync.finish(&c, OUTCOME_BRIDGE_FAULT, "no observation from the bridge")?;
+                            let wait = sync.answer_wait_ns();
+                            if monotonic_ns() > deadline_after(c.due_ns, wait) {
+                                let why = format!(
+                                    "no observation from the bridge: none for cycle {} within {:.1} s of its due time",
+                                    c.k,
+                                    wait as f64 * 1e-9
+                                );
+                                sync.finish(&c, OUTCOME_BRIDGE_FAULT, &why)?;
                                 return Ok(Step::idle(c.k));
                             }
                         }
@@ -153,12 +159,12 @@ impl service::SystemBody for Job {
                     }
                 }
             }
-            // Realtime: wake at the cycle's due time, then at the end of the bridge's grace.
+            // Realtime: wake at the cycle's due time, then when the wait for the bridge's answer ends.
             let now = monotonic_ns();
             let step = match &cycle {
                 Some(c) if c.due_ns > now => Step::by(c.due_ns, c.k),
                 Some(c) if c.due_ns > 0 && c.obs.is_none() => {
-                    Step::by(deadline_after(c.due_ns, sync.wall_ns(f.dt).max(500_000_000)).max(now + 1_000_000), c.k)
+                    Step::by(deadline_after(c.due_ns, sync.answer_wait_ns()).max(now + 1_000_000), c.k)
                 }
                 Some(c) => Step::idle(c.k),
                 None => Step::idle(0),
