@@ -5,8 +5,9 @@
 
 # The MuJoCo car bridge: the plant of a kinematic-car scenario is a MuSHR-like car in MuJoCo
 # (car_model.py) instead of the built-in nominal model + noise. It speaks the built-in
-# bridge's protocol (common/runtime/src/bridge.rs) exactly: the same services, messages,
-# heartbeats, reports and clock behaviour, so no other process can tell the two apart.
+# bridge's protocol (common/runtime/src/bridge.rs) exactly, through the bridge SDK
+# (aura_bridge.run: the same services, messages, heartbeats, reports and clock behaviour),
+# so no other process can tell the two apart.
 #
 # Per actuation from the executor: refuse it if it is not valid (counted and reported, as
 # the built-in does); a safe hold brakes the car to rest and is not answered; a hold brakes
@@ -22,9 +23,10 @@
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import bridge_common  # noqa: E402
-from bridge_common import actuation_problem, parse_args  # noqa: E402,F401 (test_bus_layout.py)
+here = Path(__file__).resolve().parent
+# The SDK of this checkout first (pip install services/bridge-sdk/python puts it in a venv).
+sys.path[:0] = [str(here), str(here.parent / "bridge-sdk" / "python")]
+import aura_bridge  # noqa: E402
 
 # How long a safe hold may take to brake the car to rest, and what counts as rest.
 BRAKE_MAX_S = 1.0
@@ -34,23 +36,29 @@ REST_SPEED = 1e-3  # m/s
 class Plant:
     """The MuJoCo car behind the bus: what each actuation mode does to it."""
 
-    def __init__(self, start: list[float]):
+    def start(self, scene: dict) -> list[float]:
+        if scene["system"] != "kinematic_car":
+            raise aura_bridge.ProtocolError(f"this bridge simulates the kinematic_car system, not {scene['system']}")
         import car_model  # MuJoCo loads here, after the arguments are known to be good
+        import mujoco
 
         self.car = car_model.Car()
-        self.car.place(*start)
+        self.car.place(*scene["start"])
         self.steer = 0.0
+        aura_bridge.log(f"INFO mujoco car bridge: MuJoCo {mujoco.__version__}, start {self.state()}")
+        return self.state()
 
-    def apply(self, control: list[float], seconds: float) -> None:
+    def step(self, control: list[float], seconds: float) -> list[float]:
         v, delta = control[0], control[1]
         self.steer = delta
         self.car.control(v, delta)
         self.car.step(seconds)
+        return self.state()
 
-    def hold(self, seconds: float) -> None:
+    def hold(self, seconds: float) -> list[float]:
         """The synchroniser's hold: no drive for the interval; the car brakes (its speed
         from the last interval does not vanish at once, as it does in the kinematic model)."""
-        self.apply([0.0, self.steer], seconds)
+        return self.step([0.0, self.steer], seconds)
 
     def safe_hold(self) -> None:
         """The executor's hold: stop the car now, wherever it comes to rest."""
@@ -64,9 +72,5 @@ class Plant:
         return [float(x) for x in self.car.state()]
 
 
-def serve(args: dict) -> str:
-    return bridge_common.serve(args, "kinematic_car", 2, lambda scene: Plant(scene["start"]), "mujoco car bridge")
-
-
 if __name__ == "__main__":
-    sys.exit(bridge_common.main(serve))
+    sys.exit(aura_bridge.run(Plant()))

@@ -28,7 +28,8 @@ def make_plant(scene: dict):
     if system == "kinematic_car":
         import car_bridge
 
-        plant = car_bridge.Plant(scene["start"])
+        plant = car_bridge.Plant()
+        plant.start(scene)
 
         def reset(x):
             plant.car.place(*x)
@@ -39,7 +40,8 @@ def make_plant(scene: dict):
         import push_bridge
         import push_scene
 
-        plant = push_bridge.Plant(scene)
+        plant = push_bridge.Plant()
+        plant.start(scene)
 
         def reset(x):
             push_scene.place_box(plant.model, plant.data, *x)
@@ -76,7 +78,7 @@ def serve(scene: dict, lines, out) -> int:
                 reset(numbers(request["reset"], nx, "reset"))
             elif "apply" in request:
                 seconds = float(request.get("seconds", scene["control_duration"]))
-                plant.apply(numbers(request["apply"], nu, "apply"), seconds)
+                plant.step(numbers(request["apply"], nu, "apply"), seconds)
             else:
                 raise ValueError(f"unknown request {line.strip()!r}: expected `reset` or `apply`")
             answer(out, {"state": plant.state()})

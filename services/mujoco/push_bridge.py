@@ -6,7 +6,7 @@
 # The MuJoCo pushing bridge: the plant of a pushing scenario is the MuJoCo scene the learned
 # model was trained on (push_scene.py: a cracker box on a table, pushed by a rod) instead of
 # the built-in learned model + Gaussian noise. It speaks the built-in bridge's protocol
-# (common/runtime/src/bridge.rs, docs/bridges.md) through bridge_common.py, as car_bridge.py.
+# (common/runtime/src/bridge.rs, docs/bridges.md) through the bridge SDK (aura_bridge), as car_bridge.py.
 #
 # Per applied control (face, side, distance), in the box's frame at its CURRENT pose: one push
 # (push_scene.push_from: the rod 5 mm off that face wherever the box lies, the 2 s stroke, the
@@ -23,8 +23,10 @@
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import bridge_common  # noqa: E402
+here = Path(__file__).resolve().parent
+# The SDK of this checkout first (pip install services/bridge-sdk/python puts it in a venv).
+sys.path[:0] = [str(here), str(here.parent / "bridge-sdk" / "python")]
+import aura_bridge  # noqa: E402
 
 FACES = (0.0, 0.25, 0.5, 0.75)
 
@@ -42,7 +44,10 @@ def clamp_control(control: list[float], side: list[float], distance: list[float]
 class Plant:
     """The MuJoCo pushing scene behind the bus: what each actuation mode does to the box."""
 
-    def __init__(self, scene: dict):
+    def start(self, scene: dict) -> list[float]:
+        if scene["system"] != "pushing":
+            raise aura_bridge.ProtocolError(f"this bridge simulates the pushing system, not {scene['system']}")
+        import mujoco
         import push_scene  # MuJoCo loads here, after the arguments are known to be good
 
         self.scene = push_scene
@@ -54,15 +59,19 @@ class Plant:
                          for i, v in enumerate(dyn.get("distance", [0.0, push_scene.DISTANCE_MAX]))]
         self.push_s = float(scene.get("control_duration", 1.0))
         push_scene.place_box(self.model, self.data, *scene["start"])
+        aura_bridge.log(f"INFO mujoco push bridge: MuJoCo {mujoco.__version__}, start {self.state()}")
+        return self.state()
 
-    def apply(self, control: list[float], seconds: float) -> None:
+    def step(self, control: list[float], seconds: float) -> list[float]:
         face, side, distance = clamp_control(control, self.side, self.distance)
         distance *= min(1.0, seconds / self.push_s)
         self.scene.push_from(self.model, self.data, face, side, distance)
+        return self.state()
 
-    def hold(self, seconds: float) -> None:
+    def hold(self, seconds: float) -> list[float]:
         """The synchroniser's hold: no push for the interval, the rod held still."""
         self.scene.rest(self.model, self.data, min(seconds, 1.0))
+        return self.state()
 
     def safe_hold(self) -> None:
         """The executor's hold: a push always ends with the rod backed off and the box at
@@ -72,9 +81,5 @@ class Plant:
         return list(self.scene.box_pose(self.model, self.data))
 
 
-def serve(args: dict) -> str:
-    return bridge_common.serve(args, "pushing", 3, Plant, "mujoco push bridge")
-
-
 if __name__ == "__main__":
-    sys.exit(bridge_common.main(serve))
+    sys.exit(aura_bridge.run(Plant()))

@@ -1,5 +1,5 @@
-"""Tests of the Python bus mirror (bus.py), the car model (car_model.py) and the bridge's
-checks (car_bridge.py), plain unittest:
+"""Tests of the bridge SDK's bus mirror (services/bridge-sdk/python/aura_bridge/bus.py) and
+its checks, and of the car model (car_model.py), plain unittest:
 
     .venv/bin/python -m unittest discover -s services/mujoco -p 'test_*.py' -v
 
@@ -12,8 +12,10 @@ import sys
 import unittest
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import bus  # noqa: E402
+here = Path(__file__).resolve().parent
+sys.path[:0] = [str(here), str(here.parent / "bridge-sdk" / "python")]
+import aura_bridge  # noqa: E402
+from aura_bridge import bus  # noqa: E402
 
 
 class BusLayoutTest(unittest.TestCase):
@@ -55,13 +57,11 @@ class BusLayoutTest(unittest.TestCase):
 
 class ActuationCheckTest(unittest.TestCase):
     def test_the_bridge_refuses_what_the_rust_validator_refuses(self):
-        import car_bridge
-
         ok = bus.Actuation(mode=bus.MODE_APPLY, control=bus.Vector.of([0.5, 0.1]), duration_s=1.0)
         ok.header.cycle = 3
-        self.assertIsNone(car_bridge.actuation_problem(ok, 2, 150))
+        self.assertIsNone(aura_bridge.actuation_problem(ok, 2, 150))
         hold = bus.Actuation(mode=bus.MODE_SAFE_HOLD, duration_s=0.0)
-        self.assertIsNone(car_bridge.actuation_problem(hold, 2, 150))
+        self.assertIsNone(aura_bridge.actuation_problem(hold, 2, 150))
         for field, value, why in [
             ("mode", 3, "mode = 3"),
             ("duration_s", 0.0, "duration_s = 0.0"),
@@ -69,10 +69,18 @@ class ActuationCheckTest(unittest.TestCase):
         ]:
             bad = bus.Actuation.from_buffer_copy(ok)
             setattr(bad, field, value)
-            self.assertIn(why, car_bridge.actuation_problem(bad, 2, 150))
+            self.assertIn(why, aura_bridge.actuation_problem(bad, 2, 150))
         late = bus.Actuation.from_buffer_copy(ok)
         late.header.cycle = 152
-        self.assertIn("beyond the cycle limit", car_bridge.actuation_problem(late, 2, 150))
+        self.assertIn("beyond the cycle limit", aura_bridge.actuation_problem(late, 2, 150))
+
+    def test_the_plants_state_is_checked_before_it_is_sent(self):
+        self.assertEqual(aura_bridge.checked_state("start", (1, 2.5, 3), 3), [1.0, 2.5, 3.0])
+        for state, why in [([1.0, 2.0], "returned 2 numbers"), ([0.0, math.nan, 0.0], "component 1 = nan"),
+                           (None, "not a sequence of numbers")]:
+            with self.assertRaises(aura_bridge.PlantError) as e:
+                aura_bridge.checked_state("step", state, 3)
+            self.assertIn(why, str(e.exception))
 
 
 class CarModelTest(unittest.TestCase):

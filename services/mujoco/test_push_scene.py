@@ -146,14 +146,13 @@ class PushBridgeTest(unittest.TestCase):
     def test_plant_pushes_from_the_start(self):
         import push_bridge
 
-        scene = {"start": [-0.6, -0.6, 0.0], "control_duration": 1.0,
+        scene = {"system": "pushing", "start": [-0.6, -0.6, 0.0], "control_duration": 1.0,
                  "dynamics": {"side": [-0.4, 0.4], "distance": [0.0, 0.13]}}
-        plant = push_bridge.Plant(scene)
-        self.assertEqual(plant.state(), [-0.6, -0.6, 0.0])
+        plant = push_bridge.Plant()
+        self.assertEqual(plant.start(scene), [-0.6, -0.6, 0.0])
         model, data = push_scene.make_model()
         change = push_scene.push(model, data, 0.5, 0.0, 0.1)
-        plant.apply([0.5, 0.0, 0.1], 1.0)
-        got = plant.state()
+        got = plant.step([0.5, 0.0, 0.1], 1.0)
         want = compose((-0.6, -0.6, 0.0), change)
         self.assertLess(math.hypot(got[0] - want[0], got[1] - want[1]), 1e-6)
         plant.hold(1.0)

@@ -1,5 +1,6 @@
 //! The MuJoCo car bridge (services/mujoco/car_bridge.py), a Python process on the bus:
-//! 1. its message layouts, service settings and constants (services/mujoco/bus.py) are the
+//! 1. the message layouts, service settings and constants of the Python bridge SDK
+//!    (services/bridge-sdk/python/aura_bridge/bus.py, which the MuJoCo bridges use) are the
 //!    Rust ones, field by field;
 //! 2. a lockstep car run on it reaches the goal, twice with the same trajectory, and the
 //!    trajectory is the MuJoCo plant's: it misses the kinematic arc by centimetres, where the
@@ -80,11 +81,17 @@ fn spec(s: &names::ServiceSpec) -> (&'static str, Value) {
 #[test]
 fn python_layouts_and_settings_are_the_rust_ones() {
     let Some(py) = python() else { return };
-    let dump = "import bus, json; print(json.dumps({'layouts': bus.layouts(), 'services': bus.services(), \
-                'constants': bus.constants()}))";
-    let out = Command::new(&py).current_dir(mujoco_dir()).args(["-c", dump]).output().expect("python runs");
-    assert!(out.status.success(), "bus.py: {}", String::from_utf8_lossy(&out.stderr));
-    let py_side: Value = serde_json::from_slice(&out.stdout).expect("JSON from bus.py");
+    // The bridge SDK's wire layer (services/bridge-sdk/python/aura_bridge/bus.py), which the
+    // MuJoCo bridges and every user's Python bridge speak through.
+    let dump = "from aura_bridge import bus; import json; print(json.dumps({'layouts': bus.layouts(), \
+                'services': bus.services(), 'constants': bus.constants()}))";
+    let out = Command::new(&py)
+        .env("PYTHONPATH", repo().join("services/bridge-sdk/python"))
+        .args(["-c", dump])
+        .output()
+        .expect("python runs");
+    assert!(out.status.success(), "aura_bridge.bus: {}", String::from_utf8_lossy(&out.stderr));
+    let py_side: Value = serde_json::from_slice(&out.stdout).expect("JSON from aura_bridge.bus");
 
     let rust: serde_json::Map<String, Value> = [
         layout!(Header { version, sender, run_id, cycle, stamp_ns }),

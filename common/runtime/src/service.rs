@@ -262,7 +262,7 @@ pub fn run_for_scene<B: SystemBody>(ctx: Ctx) -> Result<Exit> {
 }
 
 /// Runs a module's `main`: tracing, arguments, then `body`; the process exit code.
-pub fn main_of(module: Module, body: fn(Ctx) -> Result<Exit>) -> std::process::ExitCode {
+pub fn main_of(module: Module, body: impl FnOnce(Ctx) -> Result<Exit>) -> std::process::ExitCode {
     crate::signals::install();
     crate::telemetry::init();
     // A supervisor that dies without stopping us (SIGKILL) must not leave us running: the

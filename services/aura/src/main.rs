@@ -10,6 +10,7 @@ mod bench_planners;
 mod bench_pushing;
 mod bench_replan;
 mod bench_tree_sizes;
+mod bridge_check;
 mod experiment;
 mod experiment_harness;
 mod flags;
@@ -47,6 +48,8 @@ enum Command {
     Launch(launch::LaunchArgs),
     /// Percentiles of each module's work and each bus hop of a run directory.
     Trace(trace::TraceArgs),
+    /// Check a bridge program against the bus protocol: `aura bridge check -- PROGRAM [ARGS…]`.
+    Bridge(bridge_check::BridgeArgs),
     /// Train a learned model: the planar-pushing MLP from a CSV of pushes.
     Train {
         #[command(subcommand)]
@@ -63,6 +66,7 @@ fn main() -> ExitCode {
         Command::Launch(args) => launch::run(args),
         Command::Trace(args) => trace::run(args),
         Command::Train { command } => train::run(command),
+        Command::Bridge(args) => bridge_check::run(args),
     };
     match result {
         Ok(code) => code,

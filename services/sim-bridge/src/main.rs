@@ -1,7 +1,7 @@
-//! The built-in sim bridge process (started by aura-supervisor): see aura_runtime::bridge.
-use aura_bus::Module;
+//! The built-in sim bridge process (started by aura-supervisor): the bridge SDK around the
+//! built-in plant (aura_runtime::bridge::BuiltinPlant: the nominal model plus seeded noise).
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    aura_runtime::service::main_of(Module::Bridge, aura_runtime::bridge::run)
+    aura_bridge::run(aura_runtime::bridge::BuiltinPlant::default())
 }

@@ -1,4 +1,5 @@
-"""AURA's bus, as a bridge in Python sees it: the message layouts (ctypes mirrors of the Rust
+"""AURA's bus, as a bridge in Python sees it (the SDK's wire layer; most bridges need only
+`aura_bridge.run`): the message layouts (ctypes mirrors of the Rust
 #[repr(C)] types in common/bus/src/{header,vector,messages}.rs), the service names and
 settings (common/bus/src/names.rs, ports.rs), and a `Member` that joins a running group the
 way every Rust module does (common/runtime/src/service.rs, node.rs).
