@@ -451,7 +451,7 @@ impl Validate for Report {
         }
         if self.flags & FLAG_LATE != 0 && self.what != WHAT_ANSWER {
             return Err(format!(
-                "flags = {} (late) on a report of what = {} (only on an answer)",
+                "flags = {:#x}: the late bit (2) on a report of what = {}, only on an answer (21)",
                 self.flags, self.what
             ));
         }
@@ -1005,7 +1005,7 @@ mod tests {
                     r.what = WHAT_ANSWER;
                     r.replan = 0
                 }),
-                ("flags = 2 (late) on a report of what = 0", |r| {
+                ("flags = 0x2: the late bit (2) on a report of what = 0", |r| {
                     r.replan = 0;
                     r.flags = FLAG_LATE
                 }),
