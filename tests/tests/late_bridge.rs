@@ -157,3 +157,33 @@ fn the_wait_for_a_first_heartbeat_is_said_with_its_limit() {
     assert!(note.contains("bridge") && note.ends_with(" s of 4 s (supervision.health_timeout_s)"), "{err}");
     assert!(final_line(&run).contains("sent no heartbeat within 4 s of its start"), "{err}");
 }
+
+#[test]
+fn aura_finds_its_sibling_binaries_through_bin_dir_or_aura_bin_dir() {
+    let tmp = Scratch::new("bin-dir");
+    let alone = tmp.0.join("alone");
+    std::fs::create_dir_all(&alone).unwrap();
+    // A link keeps the path it was started by (/proc/self/exe): `aura` away from its siblings.
+    let aura = alone.join("aura");
+    std::fs::hard_link(aura_tool(), &aura).or_else(|_| std::fs::copy(aura_tool(), &aura).map(drop)).unwrap();
+    let scenario = scenario("car_two_routes.toml", &[], &tmp.0);
+    let launch = |out: &str, flag: Option<&Path>, env: Option<&Path>| {
+        let mut cmd = Command::new(&aura);
+        cmd.arg("launch").arg(&scenario).arg("--out").arg(tmp.0.join(out)).stdin(Stdio::null());
+        cmd.env_remove("AURA_BIN_DIR");
+        if let Some(d) = flag {
+            cmd.arg("--bin-dir").arg(d);
+        }
+        if let Some(d) = env {
+            cmd.env("AURA_BIN_DIR", d);
+        }
+        cmd.output().expect("aura runs")
+    };
+    let lost = launch("none", None, None);
+    let err = String::from_utf8_lossy(&lost.stderr);
+    assert!(!lost.status.success() && err.contains("--bin-dir"), "{err}");
+    for (out, flag, env) in [("flag", Some(bin_dir()), None), ("env", None, Some(bin_dir()))] {
+        let o = launch(out, flag.as_deref(), env.as_deref());
+        assert_eq!(o.status.code(), Some(0), "{out}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+}
