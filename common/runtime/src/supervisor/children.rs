@@ -215,11 +215,10 @@ impl Supervised {
     /// environment (what left the group: a helper in its own session, a daemon). Called
     /// once every leader is reaped; returns the groups and processes signalled.
     pub fn kill_leftover_groups(&self) -> usize {
-        let mut n = self.kill_leftover_process_groups();
-        if let Some(run_id) = self.run_id {
-            n += end_marked(run_id, LEFTOVER_GRACE);
-        }
-        n
+        // The marked first: it waits for them to end, so the group sweep after it does not
+        // count again a process a SIGKILL has not yet taken.
+        let marked = self.run_id.map_or(0, |run_id| end_marked(run_id, LEFTOVER_GRACE));
+        marked + self.kill_leftover_process_groups()
     }
 
     fn kill_leftover_process_groups(&self) -> usize {
@@ -413,7 +412,7 @@ pub fn end_marked(run_id: u64, grace: Duration) -> usize {
         })
         .collect();
     for (p, fd) in &held {
-        tracing::warn!(pid = p, "a process of this run outside its process groups: SIGTERM");
+        tracing::warn!(pid = p, "a process of this run left behind: SIGTERM");
         let _ = pidfd_send_signal(fd, Sig::TERM);
     }
     let until = Instant::now() + grace;
@@ -520,7 +519,9 @@ mod tests {
             |script: &str| Supervised::new(Module::Bridge, PathBuf::from("sh"), vec!["-c".into(), script.into()], 0);
         // A signal reaches the whole group.
         let mut both = sh("sleep 30 & sleep 30");
-        both.spawn(&dir, 1).unwrap();
+        // A run id of this test's own: the marker sweep must not meet another test's children.
+        let run_id = u64::from(std::process::id()) << 20 | 0x5eed;
+        both.spawn(&dir, run_id).unwrap();
         let g = both.pid as i32;
         wait_until("the child forks", || live_members(g).len() >= 2);
         both.signal(Signal::SIGKILL);
@@ -530,7 +531,7 @@ mod tests {
         });
         // A leader that exits leaves its child: killed once the leader is reaped.
         let mut leaver = sh("sleep 30 & exit 0");
-        leaver.spawn(&dir, 1).unwrap();
+        leaver.spawn(&dir, run_id).unwrap();
         let g = leaver.pid as i32;
         wait_until("the leader exits", || leaver.reap().is_some());
         assert_eq!(live_members(g).len(), 1, "its sleep is left");

@@ -100,6 +100,10 @@ pub fn launch_with(scenario_path: &Path, out: Option<&Path>, replace: bool) -> O
         Ok(s) => s,
         Err(e) => return Outcome::BadScenario(e.to_string()),
     };
+    crate::telemetry::set_log_cap((scenario.file.supervision.log_cap_mib * (1u64 << 20) as f64) as u64);
+    if let Err(why) = crate::signals::shm_room(&scenario) {
+        return Outcome::ServiceFailed(why);
+    }
     // Groups whose supervisor was killed outright (SIGKILL) left their root directory and
     // management segment (and maybe a bridge's children): those whose supervisor is known
     // dead go at once, unmarked ones once they are old and have no live node.
