@@ -3,13 +3,17 @@
 //!    full in the guide, as is the Rust example) is written only against `aura_bridge` and,
 //!    as the scenario's `bridge = [VENV_PYTHON, FILE]`, reaches the goal of the test-sized
 //!    car scenario;
-//! 2. `aura bridge check -- PROGRAM` passes the built-in bridge, the Rust SDK's example plant
-//!    and the guide's Python bridge; it fails, naming the rule, a bridge that never
-//!    heartbeats, answers late, sends the wrong dimension, NaN or the wrong cycle, ignores the
-//!    stop order or exits early.
+//! 2. `aura bridge check -- PROGRAM` passes the built-in bridge, the Rust SDK's example plant,
+//!    the guide's Python bridge and the MuJoCo car and pushing bridges (every rule, the
+//!    parent's death included); it fails, naming the rule, a bridge that never heartbeats,
+//!    answers late, sends the wrong dimension, NaN or the wrong cycle, ignores the stop order,
+//!    exits early or outlives its parent;
+//! 3. `aura bench bridge` times round trips of the built-in bridge and of the Python SDK's
+//!    instant plant (rows and summary written; no figure is asserted) and stops, naming the
+//!    rule, on a bridge that breaks one.
 //!
-//! The Python bridges need .venv with iceoryx2 (deploy/python-env.sh): without it those
-//! tests skip with the reason, or fail where CI=true.
+//! The Python bridges need .venv with iceoryx2 (and mujoco for the MuJoCo ones:
+//! deploy/python-env.sh): without it those tests skip with the reason, or fail where CI=true.
 use aura_tests::*;
 use std::path::PathBuf;
 use std::process::Command;
@@ -17,12 +21,22 @@ use std::time::Duration;
 
 /// The venv's python with iceoryx2, or skip (fail on CI).
 fn python() -> Option<PathBuf> {
+    venv_python("iceoryx2")
+}
+
+/// The venv's python with iceoryx2 and mujoco, or skip (fail on CI).
+fn mujoco_python() -> Option<PathBuf> {
+    venv_python("iceoryx2, mujoco")
+}
+
+fn venv_python(modules: &str) -> Option<PathBuf> {
     let py = repo().join(".venv/bin/python");
-    let ok = Command::new(&py).args(["-c", "import iceoryx2"]).output().is_ok_and(|o| o.status.success());
+    let import = format!("import {modules}");
+    let ok = Command::new(&py).args(["-c", &import]).output().is_ok_and(|o| o.status.success());
     if ok {
         return Some(py);
     }
-    let why = format!("{} with iceoryx2 is missing: run deploy/python-env.sh", py.display());
+    let why = format!("{} with {modules} is missing: run deploy/python-env.sh", py.display());
     assert!(std::env::var("CI").as_deref() != Ok("true"), "{why}");
     eprintln!("skipped: {why}");
     None
@@ -31,8 +45,14 @@ fn python() -> Option<PathBuf> {
 /// `aura bridge check -- program…` from the repository root (the default scene is there),
 /// with the SDK of this checkout on PYTHONPATH: (exit code, stdout).
 fn check(program: &[&str]) -> (Option<i32>, String) {
+    check_with(&["--join-timeout-s", "10"], program)
+}
+
+fn check_with(flags: &[&str], program: &[&str]) -> (Option<i32>, String) {
     let out = Command::new(aura_tool())
-        .args(["bridge", "check", "--join-timeout-s", "10", "--"])
+        .args(["bridge", "check"])
+        .args(flags)
+        .arg("--")
         .args(program)
         .env("PYTHONPATH", repo().join("services/bridge-sdk/python"))
         .current_dir(repo())
@@ -43,10 +63,19 @@ fn check(program: &[&str]) -> (Option<i32>, String) {
 }
 
 fn passes(program: &[&str]) {
-    let (code, out) = check(program);
+    passes_with(&["--join-timeout-s", "10"], program);
+}
+
+fn passes_with(flags: &[&str], program: &[&str]) {
+    let (code, out) = check_with(flags, program);
     assert_eq!(code, Some(0), "{out}");
     assert!(out.contains("bridge check: every rule holds") && !out.contains("FAIL"), "{out}");
-    for rule in ["exits 0 on the stop order", "never answers a safe hold", "leaves no /dev/shm file behind"] {
+    for rule in [
+        "exits 0 on the stop order",
+        "never answers a safe hold",
+        "leaves no /dev/shm file behind",
+        "stops when its parent dies",
+    ] {
         assert!(out.contains(&format!("ok    {rule}")), "{rule}: {out}");
     }
 }
@@ -93,6 +122,25 @@ fn the_guides_python_bridge_passes() {
 }
 
 #[test]
+fn the_mujoco_car_bridge_passes() {
+    let Some(py) = mujoco_python() else { return };
+    let car = repo().join("services/mujoco/car_bridge.py");
+    // MuJoCo loads before the first heartbeat: more than the others' 10 s on a busy machine.
+    passes_with(&["--join-timeout-s", "60"], &[py.to_str().expect("UTF-8"), car.to_str().expect("UTF-8")]);
+}
+
+#[test]
+fn the_mujoco_pushing_bridge_passes() {
+    if mujoco_python().is_none() {
+        return;
+    }
+    // The script itself as the program: it re-runs itself with the repository's .venv python.
+    let push = repo().join("services/mujoco/push_bridge.py");
+    let flags = ["--join-timeout-s", "60", "--scene", "config/scenes/push_table.toml"];
+    passes_with(&flags, &[push.to_str().expect("UTF-8")]);
+}
+
+#[test]
 fn a_bridge_that_never_heartbeats_fails() {
     let Some(p) = fixture("silent") else { return };
     fails(&words(&p), "joins the group and heartbeats within the timeout", "no heartbeat within 10.0 s");
@@ -132,6 +180,79 @@ fn a_bridge_that_ignores_stop_fails() {
 fn a_bridge_that_exits_early_fails() {
     let Some(p) = fixture("exits-early") else { return };
     fails(&words(&p), "keeps running until the stop order", "exited (exit status: 0) before the stop order");
+}
+
+#[test]
+fn a_bridge_that_outlives_its_parent_fails() {
+    let Some(p) = fixture("ignores-parent") else { return };
+    let (code, out) = check(&words(&p));
+    assert_eq!(code, Some(1), "{out}");
+    // Every rule of the script holds; only the stand-in parent's death shows the fault.
+    assert!(
+        out.contains("ok    exits 0 on the stop order") && out.contains("ok    leaves no /dev/shm file behind"),
+        "{out}"
+    );
+    assert!(out.contains("bridge check: broken rule: stops when its parent dies"), "{out}");
+    assert!(out.contains("still running 2.0 s after its parent was killed"), "{out}");
+}
+
+/// `aura bench bridge` with `args` into a scratch directory: (exit code, stdout + stderr,
+/// the directory).
+fn bench(args: &[&str]) -> (Option<i32>, String, Scratch) {
+    let tmp = Scratch::new("bench-bridge");
+    let out = Command::new(aura_tool())
+        .args(["bench", "bridge", "--out"])
+        .arg(&tmp.0)
+        .args(args)
+        .env("PYTHONPATH", repo().join("services/bridge-sdk/python"))
+        .current_dir(repo())
+        .output()
+        .expect("aura runs");
+    let text = String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+    (out.status.code(), text, tmp)
+}
+
+/// The bench's files for `label`: one row per measured round trip, and its summary row.
+fn bench_wrote(dir: &std::path::Path, label: &str, cycles: usize, warmup: usize) {
+    let rows = std::fs::read_to_string(dir.join(format!("{label}.csv"))).expect("LABEL.csv");
+    let lines: Vec<&str> = rows.lines().collect();
+    assert_eq!(lines[0], "cycle,round_trip_us", "{rows}");
+    assert_eq!(lines.len(), cycles + 1, "{rows}");
+    for (i, l) in lines[1..].iter().enumerate() {
+        let (cycle, us) = l.split_once(',').expect("two columns");
+        assert_eq!(cycle, (warmup + 1 + i).to_string(), "{rows}");
+        assert!(us.parse::<f64>().is_ok_and(|v| v > 0.0), "{l}");
+    }
+    let summary = std::fs::read_to_string(dir.join("summary.csv")).expect("summary.csv");
+    let row = summary.lines().find(|l| l.starts_with(&format!("{label},"))).expect("the label's row");
+    assert_eq!(row.split(',').nth(2), Some(cycles.to_string().as_str()), "{summary}");
+}
+
+#[test]
+fn the_round_trip_bench_times_the_builtin_bridge() {
+    build_services();
+    let (code, out, tmp) = bench(&["--cycles", "40", "--warmup", "5"]);
+    assert_eq!(code, Some(0), "{out}");
+    assert!(out.contains("bridge round trip, builtin") && out.contains("p99"), "{out}");
+    bench_wrote(&tmp.0, "builtin", 40, 5);
+}
+
+#[test]
+fn the_round_trip_bench_times_the_python_sdk() {
+    let Some(py) = python() else { return };
+    let plant = repo().join("services/bridge-sdk/python/examples/instant_plant.py");
+    let args = ["--cycles", "40", "--warmup", "5", "--", py.to_str().expect("UTF-8"), plant.to_str().expect("UTF-8")];
+    let (code, out, tmp) = bench(&args);
+    assert_eq!(code, Some(0), "{out}");
+    bench_wrote(&tmp.0, "instant_plant", 40, 5);
+}
+
+#[test]
+fn the_round_trip_bench_stops_on_a_broken_rule() {
+    let bridge = bin_dir().join("aura-test-bridge");
+    let (code, out, _tmp) = bench(&["--cycles", "10", "--", bridge.to_str().expect("UTF-8"), "wrong-dim", "3"]);
+    assert_eq!(code, Some(1), "{out}");
+    assert!(out.contains("breaks the rule `answers with the state's dimension`: cycle 3"), "{out}");
 }
 
 #[test]

@@ -22,6 +22,10 @@ pub enum BenchCommand {
     /// The learned pushing model's batched forward and backward passes (b samples × Adam
     /// steps) against one 1 s control interval.
     PushingModel(crate::bench_pushing::PushingBenchArgs),
+    /// One actuation → plant-state round trip over the real bus against a bridge program
+    /// (default: the built-in bridge): p50/p95/p99/max, the bridge SDK's own cost.
+    #[command(long_about = crate::bench_bridge::LONG_ABOUT)]
+    Bridge(crate::bench_bridge::BridgeBenchArgs),
 }
 
 pub fn run(cmd: BenchCommand) -> Result<ExitCode> {
@@ -31,5 +35,6 @@ pub fn run(cmd: BenchCommand) -> Result<ExitCode> {
         BenchCommand::TreeSizes(a) => crate::bench_tree_sizes::run(a),
         BenchCommand::Replan(a) => crate::bench_replan::run(a),
         BenchCommand::PushingModel(a) => crate::bench_pushing::run(a),
+        BenchCommand::Bridge(a) => crate::bench_bridge::run(a),
     }
 }

@@ -5,6 +5,7 @@ use std::io::Write as _;
 use std::process::ExitCode;
 
 mod bench;
+mod bench_bridge;
 mod bench_optimiser;
 mod bench_planners;
 mod bench_pushing;
@@ -38,7 +39,7 @@ enum Command {
         command: experiment::ExperimentCommand,
     },
     /// Benchmarks: the planners, iteration cost against tree size, a replanning session, the
-    /// recovery optimiser.
+    /// recovery optimiser, a bridge's round trip.
     Bench {
         #[command(subcommand)]
         command: bench::BenchCommand,
