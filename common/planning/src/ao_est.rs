@@ -8,6 +8,7 @@
 use crate::ao_x::{AoIndex, AoX};
 use crate::grid::Grid;
 use crate::planner::{PlannerKind, PlannerSettings};
+use crate::probe::{Phase, Probe};
 use crate::problem::Problem;
 use crate::search::Search;
 use crate::tree::NodeId;
@@ -109,14 +110,19 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> AoIndex<NX, NU, S> for
         self.density.clear();
     }
 
-    fn select(&self, s: &Search<NX, NU, S>, rng: &mut Rng) -> Option<NodeId> {
+    fn select<P: Probe>(&self, s: &Search<NX, NU, S>, rng: &mut Rng, probe: &P, mark: &mut P::Mark) -> Option<NodeId> {
         if rng.random::<f64>() < s.problem.goal_bias {
+            probe.lap(Phase::Sample, mark);
             let (sys, tree, goal) = (&s.problem.system, &s.tree, &s.problem.goal);
             let nearest =
                 self.nodes.nearest(&sys.position(goal), sys.position_weight(), |id| sys.distance(tree.state(id), goal));
+            probe.lap(Phase::Nearest, mark);
             nearest.map(|(id, _)| id)
         } else {
-            self.density.pick(rng)
+            probe.lap(Phase::Sample, mark);
+            let picked = self.density.pick(rng);
+            probe.lap(Phase::Select, mark);
+            picked
         }
     }
 }

@@ -8,6 +8,7 @@
 use crate::ao_x::{AoIndex, AoX};
 use crate::grid::{Grid, MAX_DIMS};
 use crate::planner::{PlannerKind, PlannerSettings};
+use crate::probe::{Phase, Probe};
 use crate::problem::Problem;
 use crate::search::Search;
 use crate::tree::NodeId;
@@ -116,29 +117,35 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> AoIndex<NX, NU, S> for
         self.state_cost.clear();
     }
 
-    fn select(&self, s: &Search<NX, NU, S>, rng: &mut Rng) -> Option<NodeId> {
+    fn select<P: Probe>(&self, s: &Search<NX, NU, S>, rng: &mut Rng, probe: &P, mark: &mut P::Mark) -> Option<NodeId> {
         let sys = &s.problem.system;
         let tree = &s.tree;
         let target = s.sample_target(rng);
         let c_best = s.best_cost();
         let pw = sys.position_weight();
-        let (parent, _) = if c_best.is_finite() {
+        probe.lap(Phase::Sample, mark);
+        let nearest = if c_best.is_finite() {
             let w = s.settings.cost_weight;
             let target_cost = rng.random_range(0.0..=c_best);
+            probe.lap(Phase::Sample, mark);
             self.state_cost.nearest(&self.state_cost_point(&sys.position(&target), target_cost), pw, |id| {
                 let dx = sys.distance(tree.state(id), &target);
                 let dc = tree.cost(id) - target_cost;
                 (dx * dx + w * dc * dc).sqrt()
-            })?
+            })
         } else {
-            self.nodes.nearest(&sys.position(&target), pw, |id| sys.distance(tree.state(id), &target))?
+            self.nodes.nearest(&sys.position(&target), pw, |id| sys.distance(tree.state(id), &target))
         };
+        probe.lap(Phase::Nearest, mark);
+        let (parent, _) = nearest?;
         // Before the first solution, a goal-biased sample whose nearest node has already
         // been extended STALLED_CHILDREN times extends a random node near the goal
         // instead: that nearest node is likely a dead end (see `random_near_goal`).
         // Cheapest tests first: this runs every iteration.
         if !c_best.is_finite() && target == s.problem.goal && tree.node(parent).children.len() >= STALLED_CHILDREN {
-            return self.random_near_goal(s, rng).or(Some(parent));
+            let near = self.random_near_goal(s, rng).or(Some(parent));
+            probe.lap(Phase::Nearest, mark);
+            return near;
         }
         Some(parent)
     }

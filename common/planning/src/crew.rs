@@ -13,6 +13,7 @@
 //! any other thread count: each iteration draws from its own stream and the batch is applied
 //! in iteration order.
 use crate::planner::Budget;
+use crate::probe::Probe as _;
 use crate::search::{apply_batch, iteration_rng, next_count, Expand, Proposal};
 use aura_model::System;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -61,7 +62,7 @@ impl<const NX: usize, const NU: usize> Batch<NX, NU> {
             if k >= len {
                 return;
             }
-            let p = e.propose(&mut iteration_rng(seed, base + k));
+            let p = e.propose(&mut iteration_rng(seed, base + k), &mut e.probe().mark());
             *self.slots[k as usize].lock().expect("a proposal slot") = p;
             self.made.fetch_add(1, Ordering::Release);
         }

@@ -1,6 +1,7 @@
 //! What every planner shares: the tree, the goal nodes and best solution, the iteration
 //! count, and the batched expansion driver (serial or parallel, deterministic either way).
 use crate::planner::{Budget, Improvement, PlannerSettings, Progress, Solution};
+use crate::probe::{Phase, Probe};
 use crate::problem::Problem;
 use crate::tree::{NodeId, Tree};
 use aura_model::rng::{self, Rng};
@@ -87,15 +88,25 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Search<NX, NU, S> {
     }
 
     /// Holds a random control from `parent` for one control duration: the proposal, or
-    /// `None` if the edge is invalid.
-    pub fn extend(&self, parent: NodeId, rng: &mut Rng) -> Option<Proposal<NX, NU>> {
+    /// `None` if the edge is invalid. `probe` is told of the sampling and of the edge.
+    pub fn extend<P: Probe>(
+        &self,
+        parent: NodeId,
+        rng: &mut Rng,
+        probe: &P,
+        mark: &mut P::Mark,
+    ) -> Option<Proposal<NX, NU>> {
         let control = self.problem.system.sample_control(rng);
         let from = self.tree.state(parent);
+        probe.lap(Phase::Sample, mark);
+        probe.edge(from, &control);
         let state = if self.start_in_collision {
-            self.problem.propagate_valid_out(from, &control)?
+            self.problem.propagate_valid_out(from, &control)
         } else {
-            self.problem.propagate_valid(from, &control)?
+            self.problem.propagate_valid(from, &control)
         };
+        probe.lap(Phase::Edge, mark);
+        let state = state?;
         let parent_generation = self.tree.node(parent).generation;
         Some(Proposal { parent, parent_generation, state, control, hint: Hint::default() })
     }
@@ -190,10 +201,14 @@ pub struct Hint {
 /// One planner's expansion step, split into a read-only proposal (selection, propagation,
 /// validity: the expensive part, run in parallel) and an in-order application.
 pub trait Expand<const NX: usize, const NU: usize, S: System<NX, NU>>: Sync + Send {
+    /// What watches the planner's work ([`crate::probe::NoProbe`] unless profiling).
+    type Probe: Probe;
     fn search(&self) -> &Search<NX, NU, S>;
     fn search_mut(&mut self) -> &mut Search<NX, NU, S>;
+    fn probe(&self) -> &Self::Probe;
     /// Selects a node and propagates a random control from it; `None` if the edge is invalid.
-    fn propose(&self, rng: &mut Rng) -> Option<Proposal<NX, NU>>;
+    /// `mark`: the probe's mark, from the start of the iteration.
+    fn propose(&self, rng: &mut Rng, mark: &mut <Self::Probe as Probe>::Mark) -> Option<Proposal<NX, NU>>;
     /// Inserts the proposal if the planner's acceptance rule allows it.
     fn apply(&mut self, p: Proposal<NX, NU>);
 }
@@ -261,12 +276,15 @@ fn run_serial<const NX: usize, const NU: usize, S: System<NX, NU>, E: Expand<NX,
             return;
         }
         if n == 1 {
-            let p = e.propose(&mut iteration_rng(seed, base));
+            let mut mark = e.probe().mark();
+            let mut rng = iteration_rng(seed, base);
+            e.probe().lap(Phase::Sample, &mut mark);
+            let p = e.propose(&mut rng, &mut mark);
             apply_batch(e, base, [p]);
             continue;
         }
         let proposals: Vec<Option<Proposal<NX, NU>>> =
-            (0..n).map(|k| e.propose(&mut iteration_rng(seed, base + k))).collect();
+            (0..n).map(|k| e.propose(&mut iteration_rng(seed, base + k), &mut e.probe().mark())).collect();
         apply_batch(e, base, proposals);
     }
 }

@@ -8,6 +8,7 @@ use crate::cells::Cells;
 use crate::core::PlannerCore;
 use crate::grid::Grid;
 use crate::planner::{PlannerKind, PlannerSettings};
+use crate::probe::{NoProbe, Phase, Probe, Reprobe};
 use crate::problem::Problem;
 use crate::search::{Expand, Hint, Proposal, Search};
 use crate::state_index::StateIndex;
@@ -28,9 +29,9 @@ struct Witness<const NX: usize> {
     rep: Option<NodeId>,
 }
 
-/// The SST planner.
+/// The SST planner (`P`: what watches its work, nothing unless profiling).
 #[derive(Debug, Clone)]
-pub struct Sst<const NX: usize, const NU: usize, S: System<NX, NU>> {
+pub struct Sst<const NX: usize, const NU: usize, S: System<NX, NU>, P: Probe = NoProbe> {
     search: Search<NX, NU, S>,
     /// Active nodes (selection candidates) with their costs, bucketed by index point.
     active: StateIndex<NX>,
@@ -42,6 +43,7 @@ pub struct Sst<const NX: usize, const NU: usize, S: System<NX, NU>> {
     dead_witnesses: usize,
     /// Witness numbers with their states (inline: a query reads them all).
     witness_grid: Grid<(u32, State<NX>)>,
+    probe: P,
 }
 
 impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
@@ -64,11 +66,22 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
             witnesses: Vec::new(),
             dead_witnesses: 0,
             witness_grid,
+            probe: NoProbe,
         };
         sst.reset_indices();
         sst
     }
+}
 
+impl<const NX: usize, const NU: usize, S: System<NX, NU>, P: Probe> Reprobe<NX, NU, S> for Sst<NX, NU, S, P> {
+    type With<Q: Probe> = Sst<NX, NU, S, Q>;
+    fn with_probe<Q: Probe>(self, probe: Q) -> Sst<NX, NU, S, Q> {
+        let Sst { search, active, is_active, witnesses, dead_witnesses, witness_grid, probe: _ } = self;
+        Sst { search, active, is_active, witnesses, dead_witnesses, witness_grid, probe }
+    }
+}
+
+impl<const NX: usize, const NU: usize, S: System<NX, NU>, P: Probe> Sst<NX, NU, S, P> {
     fn system(&self) -> &S {
         &self.search.problem.system
     }
@@ -114,14 +127,20 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
     }
 
     /// BestNear: the cheapest active node within δ_BN of `target`, else the nearest one.
-    fn best_near(&self, target: &State<NX>) -> NodeId {
+    fn best_near(&self, target: &State<NX>, mark: &mut P::Mark) -> NodeId {
         let sys = self.system();
         let radius = self.search.problem.sst.selection_radius;
         let p = sys.index_point(target);
         let distance = |s: &State<NX>| sys.distance(s, target);
-        match self.active.best_near(&p, radius, |s| distance(s) <= radius) {
+        let found = self.active.best_near(&p, radius, |s| distance(s) <= radius);
+        self.probe.lap(Phase::Select, mark);
+        match found {
             Some((id, _)) => id,
-            None => self.nearest_active(target),
+            None => {
+                let id = self.nearest_active(target);
+                self.probe.lap(Phase::Nearest, mark);
+                id
+            }
         }
     }
 
@@ -194,7 +213,9 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Sst<NX, NU, S> {
     }
 }
 
-impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for Sst<NX, NU, S> {
+impl<const NX: usize, const NU: usize, S: System<NX, NU>, P: Probe> Expand<NX, NU, S> for Sst<NX, NU, S, P> {
+    type Probe = P;
+
     fn search(&self) -> &Search<NX, NU, S> {
         &self.search
     }
@@ -203,8 +224,13 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for 
         &mut self.search
     }
 
-    fn propose(&self, rng: &mut Rng) -> Option<Proposal<NX, NU>> {
+    fn probe(&self) -> &P {
+        &self.probe
+    }
+
+    fn propose(&self, rng: &mut Rng, mark: &mut P::Mark) -> Option<Proposal<NX, NU>> {
         let target = self.search.sample_target(rng);
+        self.probe.lap(Phase::Sample, mark);
         let goal = &self.search.problem.goal;
         // Half the goal-biased samples extend the active node nearest the goal, as AO-RRT
         // and AO-EST do, rather than the cheapest one within δ_BN of it: BestNear alone
@@ -212,16 +238,24 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for 
         // (di_boxes: median first solution over 16 seeds ≈ 70 000 iterations, 8 000 with
         // this). The other samples, 1 − goal_bias/2 of all, keep SST's selection and its
         // guarantees.
-        let parent =
-            if target == *goal && rng.random::<bool>() { self.nearest_active(goal) } else { self.best_near(&target) };
-        let mut p = self.search.extend(parent, rng)?;
+        let parent = if target == *goal && rng.random::<bool>() {
+            let id = self.nearest_active(goal);
+            self.probe.lap(Phase::Nearest, mark);
+            id
+        } else {
+            self.best_near(&target, mark)
+        };
+        let mut p = self.search.extend(parent, rng, &self.probe, mark)?;
         p.hint =
             Hint { nearest: self.near_witness(&p.state, 0).map(|(w, _)| w as u32), known: self.witnesses.len() as u32 };
+        self.probe.lap(Phase::Witness, mark);
         Some(p)
     }
 
     fn apply(&mut self, p: Proposal<NX, NU>) {
+        let mut mark = self.probe.mark();
         if !self.tree().is_current(p.parent, p.parent_generation) {
+            self.probe.lap(Phase::Insert, &mut mark);
             return; // its parent was pruned earlier in this batch
         }
         let edge = self.search.edge_cost(self.tree().state(p.parent), &p.state);
@@ -233,15 +267,19 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for 
         };
         let old = self.witnesses[w].rep;
         if old.is_some_and(|r| cost >= self.tree().cost(r)) {
+            self.probe.lap(Phase::Witness, &mut mark);
             return;
         }
+        self.probe.lap(Phase::Witness, &mut mark);
         let id = self.search.tree.add(p.parent, p.state, p.control, edge);
         self.activate(id);
         self.witnesses[w].rep = Some(id);
         let previous_best = self.search.best;
         self.search.note_new_node(id);
+        self.probe.lap(Phase::Insert, &mut mark);
         if let Some(r) = old {
             self.deactivate(r);
+            self.probe.lap(Phase::Insert, &mut mark);
             self.prune_dead_branch(r);
         }
         // A superseded best goal node was protected from pruning; release it.
@@ -250,10 +288,11 @@ impl<const NX: usize, const NU: usize, S: System<NX, NU>> Expand<NX, NU, S> for 
                 self.prune_dead_branch(b);
             }
         }
+        self.probe.lap(Phase::Prune, &mut mark);
     }
 }
 
-impl<const NX: usize, const NU: usize, S: System<NX, NU>> PlannerCore<NX, NU, S> for Sst<NX, NU, S> {
+impl<const NX: usize, const NU: usize, S: System<NX, NU>, P: Probe> PlannerCore<NX, NU, S> for Sst<NX, NU, S, P> {
     const KIND: PlannerKind = PlannerKind::Sst;
 
     fn after_reroot(&mut self, map: &[Option<NodeId>]) {
