@@ -14,6 +14,10 @@ pub enum BenchCommand {
     /// planner on the shipped scenes and their 4×-area versions.
     #[command(long_about = crate::bench_tree_sizes::LONG_ABOUT)]
     TreeSizes(crate::bench_tree_sizes::TreeSizeBenchArgs),
+    /// Where a serial iteration's time goes (sample, select, edge, witness, prune, insert)
+    /// at 10³, 10⁵ and 10⁶ nodes, beside the floor: one edge propagated and checked alone.
+    #[command(long_about = crate::bench_profile::LONG_ABOUT)]
+    Profile(crate::bench_profile::ProfileBenchArgs),
     /// One in-process replanning session (offline, then N × find next root, re-root, search):
     /// re-root and search time per cycle, search rate against a fresh planner's, SST's
     /// witnesses per tree node, memory.
@@ -33,6 +37,7 @@ pub fn run(cmd: BenchCommand) -> Result<ExitCode> {
         BenchCommand::Optimiser(a) => crate::bench_optimiser::run(a),
         BenchCommand::Planners(a) => crate::bench_planners::run(a),
         BenchCommand::TreeSizes(a) => crate::bench_tree_sizes::run(a),
+        BenchCommand::Profile(a) => crate::bench_profile::run(a),
         BenchCommand::Replan(a) => crate::bench_replan::run(a),
         BenchCommand::PushingModel(a) => crate::bench_pushing::run(a),
         BenchCommand::Bridge(a) => crate::bench_bridge::run(a),

@@ -8,6 +8,7 @@ mod bench;
 mod bench_bridge;
 mod bench_optimiser;
 mod bench_planners;
+mod bench_profile;
 mod bench_pushing;
 mod bench_replan;
 mod bench_tree_sizes;
