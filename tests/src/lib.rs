@@ -9,6 +9,26 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::Once;
 use std::time::{Duration, Instant};
 
+/// The service arguments every module gets (`ServiceArgs::to_argv`), as a fixture's
+/// command line reads them with clap (beside the fixture's own).
+#[derive(Debug, clap::Args)]
+pub struct ServiceFlags {
+    #[arg(long)]
+    pub run_dir: PathBuf,
+    #[arg(long)]
+    pub run_id: u64,
+    #[arg(long)]
+    pub prefix: String,
+    #[arg(long)]
+    pub root: PathBuf,
+}
+
+impl From<ServiceFlags> for aura_runtime::service::ServiceArgs {
+    fn from(f: ServiceFlags) -> Self {
+        aura_runtime::service::ServiceArgs { run_dir: f.run_dir, run_id: f.run_id, prefix: f.prefix, root: f.root }
+    }
+}
+
 /// Where cargo put this test's binaries (target/<profile>).
 pub fn bin_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable");
@@ -172,14 +192,7 @@ impl Run {
     /// (processes.csv: a header, then CSV rows; args is the argument list as shell words).
     pub fn processes(&self) -> Vec<(String, u32, String, String)> {
         let text = std::fs::read_to_string(self.out.join("processes.csv")).unwrap_or_default();
-        csv_records(&text)
-            .into_iter()
-            .skip(1)
-            .filter_map(|f| {
-                let [module, pid, program, args] = <[String; 4]>::try_from(f).ok()?;
-                Some((module, pid.parse().ok()?, program, args))
-            })
-            .collect()
+        read_processes(&text).into_iter().map(|p| (p.module, p.pid, p.program, p.args)).collect()
     }
 
     /// The latest pid of `module`, once the supervisor started it.
@@ -216,42 +229,42 @@ impl Run {
     }
 }
 
-/// The records of CSV text (the supervisor's own reader of what it writes).
-pub use aura_runtime::supervisor::journal::csv_records;
+/// The supervisor's own readers of what it writes: processes.csv, and any record file's
+/// complete records (the header first).
+pub use aura_runtime::supervisor::journal::{csv_reader, read_processes};
 
-/// The words of a command line in POSIX shell quoting (plain words and `'…'`, `'\\''` for a
-/// quote), as processes.csv writes argument lists.
+/// The words of a command line in POSIX shell quoting, as processes.csv writes argument
+/// lists (the `shlex` crate's reading).
 pub fn shell_words(line: &str) -> Vec<String> {
-    let (mut out, mut word, mut in_word, mut quoted) = (Vec::new(), String::new(), false, false);
-    let mut chars = line.chars();
-    while let Some(c) = chars.next() {
-        match (quoted, c) {
-            (true, '\'') => quoted = false,
-            (true, c) => word.push(c),
-            (false, '\'') => {
-                quoted = true;
-                in_word = true;
-            }
-            (false, '\\') => {
-                word.extend(chars.next());
-                in_word = true;
-            }
-            (false, ' ') => {
-                if in_word {
-                    out.push(std::mem::take(&mut word));
-                    in_word = false;
-                }
-            }
-            (false, c) => {
-                word.push(c);
-                in_word = true;
-            }
-        }
+    shlex::split(line).unwrap_or_else(|| panic!("not shell words: {line}"))
+}
+
+/// A record file's text as its header and rows of fields, every row as wide as the header.
+pub fn csv_table(text: &str) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut r = csv_reader(text);
+    let header: Vec<String> = r.headers().expect("a header").iter().map(String::from).collect();
+    let rows: Vec<Vec<String>> =
+        r.records().map(|f| f.expect("a CSV record").iter().map(String::from).collect()).collect();
+    for (i, f) in rows.iter().enumerate() {
+        assert_eq!(f.len(), header.len(), "row {} of {header:?} is {f:?}", i + 1);
     }
-    if in_word {
-        out.push(word);
+    (header, rows)
+}
+
+/// The index of column `name` in a record file's header.
+pub fn column_index(header: &[String], name: &str) -> usize {
+    header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no `{name}` column in {header:?}"))
+}
+
+/// A record file's column `name`, row by row (none while the file has no complete line:
+/// a live run's file is created before its header is written).
+pub fn csv_column(text: &str, name: &str) -> Vec<String> {
+    let (header, rows) = csv_table(text);
+    if header.is_empty() {
+        return Vec::new();
     }
-    out
+    let i = column_index(&header, name);
+    rows.into_iter().map(|mut f| f.swap_remove(i)).collect()
 }
 
 /// Whether a process with this pid exists (a zombie counts as gone).
@@ -326,7 +339,7 @@ impl Drop for Run {
 
 /// The `cycle` column of trajectory.csv.
 pub fn cycles_of(trajectory: &str) -> Vec<u64> {
-    trajectory.lines().skip(1).filter_map(|l| l.split(',').next()?.parse().ok()).collect()
+    csv_column(trajectory, "cycle").iter().filter_map(|c| c.parse().ok()).collect()
 }
 
 /// One row of trajectory.csv: where cycle k's control came from, the fallback bits, the
@@ -342,15 +355,15 @@ pub struct TrajectoryRow {
 
 /// trajectory.csv, row by row (the widths from its header: x0.., nominal0.., u0..).
 pub fn trajectory_rows(trajectory: &str) -> Vec<TrajectoryRow> {
-    let mut lines = trajectory.lines();
-    let header: Vec<&str> = lines.next().expect("a header").split(',').collect();
+    let (header, rows) = csv_table(trajectory);
     let width = |p: &str| header.iter().filter(|h| h.strip_prefix(p).is_some_and(|n| n.parse::<u32>().is_ok())).count();
     let (nx, nu) = (width("x"), width("u"));
-    let col = |n: &str| header.iter().position(|h| *h == n).unwrap_or_else(|| panic!("no `{n}` column"));
+    let col = |n: &str| column_index(&header, n);
     let (source, fallbacks, x0, n0, u0) = (col("source"), col("fallbacks"), col("x0"), col("nominal0"), col("u0"));
-    lines
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
+    rows.iter()
+        .map(|f| {
+            let l = format!("{f:?}");
+            let l = l.as_str();
             let v = |from: usize, n: usize| f[from..from + n].iter().map(|v| v.parse().expect(l)).collect();
             TrajectoryRow {
                 source: f[source].parse().expect(l),
@@ -366,7 +379,7 @@ pub fn trajectory_rows(trajectory: &str) -> Vec<TrajectoryRow> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use aura_runtime::supervisor::journal::{processes_row, PROCESSES_HEADER};
+    use aura_runtime::supervisor::journal::processes_row;
 
     #[test]
     fn processes_csv_reads_back_what_the_supervisor_writes() {
@@ -375,15 +388,15 @@ mod tests {
             .map(|s| s.to_string())
             .collect();
         let text = format!(
-            "{PROCESSES_HEADER}{}{}",
-            processes_row("bridge", 12, Path::new("/odd, \"dir\"/br"), &args),
-            processes_row("executor", 13, Path::new("/bin/aura-executor"), &args[4..])
+            "{}{}",
+            processes_row(true, "bridge", 12, Path::new("/odd, \"dir\"/br"), &args),
+            processes_row(false, "executor", 13, Path::new("/bin/aura-executor"), &args[4..])
         );
-        let rows = csv_records(&text);
-        assert_eq!(rows.len(), 3);
-        assert_eq!(rows[0], ["module", "pid", "program", "args"]);
-        assert_eq!(rows[1][2], "/odd, \"dir\"/br");
-        assert_eq!(shell_words(&rows[1][3]), args);
-        assert_eq!(shell_words(&rows[2][3]), ["--prefix", "aura1_"]);
+        let (header, rows) = csv_table(&text);
+        assert_eq!(header, ["module", "pid", "program", "args"]);
+        assert_eq!(rows.len(), 2);
+        assert_eq!(rows[0][2], "/odd, \"dir\"/br");
+        assert_eq!(shell_words(&rows[0][3]), args);
+        assert_eq!(shell_words(&rows[1][3]), ["--prefix", "aura1_"]);
     }
 }

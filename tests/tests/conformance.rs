@@ -97,14 +97,13 @@ impl SystemVisitor for CheckOptimiser {
 
 /// Every replanner cycle has a work row with its kind, iterations and time split.
 fn check_replanner_split(cycles_csv: &str, cycles: usize) {
-    let mut lines = cycles_csv.lines();
-    let header: Vec<&str> = lines.next().expect("a header").split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no `{name}` column"));
+    let (header, rows) = csv_table(cycles_csv);
+    let col = |name: &str| column_index(&header, name);
     let (m, w, c, done) = (col("module"), col("what"), col("cycle"), col("done"));
     let (kind, reroot, search, nodes) = (col("replan"), col("reroot_ns"), col("search_ns"), col("tree_nodes"));
     let mut seen = Vec::new();
-    for line in lines {
-        let f: Vec<&str> = line.split(',').collect();
+    for f in &rows {
+        let line = f.join(",");
         if f[m] != "replanner" || f[w] != "work" {
             assert!(f[kind].is_empty() && f[search].is_empty(), "only replanner work is split: {line}");
             continue;
@@ -118,7 +117,7 @@ fn check_replanner_split(cycles_csv: &str, cycles: usize) {
             Ok(0) => &["restart", "continue"],
             _ => &["reroot", "restart", "continue", "fresh"],
         };
-        assert!(expected.contains(&f[kind]), "cycle {}: replan `{}`", f[c], f[kind]);
+        assert!(expected.contains(&f[kind].as_str()), "cycle {}: replan `{}`", f[c], f[kind]);
         assert!(n(done) > 0 && n(search) > 0 && n(nodes) > 0, "{line}");
         let _ = n(reroot);
         seen.push(n(c));
@@ -131,10 +130,10 @@ fn check_replanner_split(cycles_csv: &str, cycles: usize) {
 /// the source column shows them on a good share of the cycles (about 9 in 10 on the shipped
 /// scenarios; a quarter is the bar).
 fn check_recovery_controls_executed(trajectory_csv: &str) {
-    let mut lines = trajectory_csv.lines();
-    let header: Vec<&str> = lines.next().expect("a header").split(',').collect();
-    let source = header.iter().position(|h| *h == "source").expect("a source column");
-    let sources: Vec<u32> = lines.map(|l| l.split(',').nth(source).and_then(|v| v.parse().ok()).expect(l)).collect();
+    let sources: Vec<u32> = csv_column(trajectory_csv, "source")
+        .iter()
+        .map(|v| v.parse().unwrap_or_else(|_| panic!("source `{v}`")))
+        .collect();
     let optimised = sources.iter().filter(|s| **s == aura_bus::SOURCE_OPTIMISED).count();
     assert!(
         optimised * 4 >= sources.len(),

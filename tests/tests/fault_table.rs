@@ -219,8 +219,8 @@ fn case(module: &str, clock: Clock) {
     assert_eq!(cycles, (1..=n).collect::<Vec<_>>(), "[{name}] trajectory.csv not contiguous from 1");
     assert!(n >= n_kill, "[{name}] {n} cycles on disk, {n_kill} were there when the kill was sent");
     assert!(trajectory.ends_with('\n'), "[{name}] the last row is cut short");
-    let fields = trajectory.lines().next().map(|h| h.split(',').count()).unwrap_or(0);
-    assert!(trajectory.lines().all(|l| l.split(',').count() == fields), "[{name}] a row is not whole");
+    let (header, rows) = csv_table(&trajectory);
+    assert!(rows.iter().all(|f| f.len() == header.len()), "[{name}] a row is not whole");
     if expect != Expect::SupervisorDied {
         // The supervisor lived: every record the synchroniser published reached the disk.
         let started = last_started(&out);

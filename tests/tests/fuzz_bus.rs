@@ -266,7 +266,8 @@ fn garbage_from_a_foreign_process_crashes_nothing() {
     let (base, fuzzed): (Vec<&str>, Vec<&str>) = (baseline.lines().collect(), trajectory.lines().collect());
     println!("cycles: {} without the fuzzer, {} with it", base.len().saturating_sub(1), fuzzed.len().saturating_sub(1));
     if let Some(i) = (0..fuzzed.len()).find(|&i| base.get(i) != fuzzed.get(i)) {
-        let cycle = fuzzed[i].split(',').next().unwrap_or("?");
+        let rows = csv_table(&trajectory).1;
+        let cycle = i.checked_sub(1).and_then(|r| rows.get(r)).map_or("?", |f| f[0].as_str());
         failures.push(format!(
             "the fuzzed run differs from the run without the fuzzer from trajectory.csv row {i} (cycle {cycle})"
         ));
@@ -355,13 +356,13 @@ fn adversarial_run(tmp: &Path, tag: &str, set: &str, count: u64, pace_us: u64) -
 /// Rows of cycles.csv: (module, what, duration in µs, budget).
 fn cycles_rows(run: &Run) -> Vec<(String, String, f64, u64)> {
     let text = std::fs::read_to_string(run.out.join("cycles.csv")).unwrap_or_default();
-    text.lines()
-        .skip(1)
-        .filter_map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            Some((f.get(1)?.to_string(), f.get(2)?.to_string(), f.get(5)?.parse().ok()?, f.get(6)?.parse().ok()?))
-        })
-        .collect()
+    if text.is_empty() {
+        return Vec::new();
+    }
+    let (header, rows) = csv_table(&text);
+    let col = |n: &str| column_index(&header, n);
+    let (m, w, d, b) = (col("module"), col("what"), col("duration_us"), col("budget"));
+    rows.iter().filter_map(|f| Some((f[m].clone(), f[w].clone(), f[d].parse().ok()?, f[b].parse().ok()?))).collect()
 }
 
 /// The replanner's search spans (s, from its log) once the offline phase is over: each

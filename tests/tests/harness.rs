@@ -35,11 +35,7 @@ fn trial_lines(out: &Path) -> Vec<String> {
 }
 
 fn column(out: &Path, name: &str) -> Vec<String> {
-    let text = std::fs::read_to_string(out.join("trials.csv")).unwrap();
-    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
-    let i = header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}"));
-    // The test rows hold no quoted commas before the machine column.
-    text.lines().skip(1).map(|l| l.split(',').nth(i).unwrap().to_string()).collect()
+    csv_column(&std::fs::read_to_string(out.join("trials.csv")).unwrap(), name)
 }
 
 #[test]

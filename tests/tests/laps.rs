@@ -16,8 +16,8 @@ fn three_laps_go_to_the_goal_back_to_the_start_and_to_the_goal_again() {
     // The observed path comes back near the start between the first and the last goal.
     let t = run.file("trajectory.csv");
     let scene = aura_model::Scene::load(repo().join("config/scenes/di_boxes.toml")).unwrap();
-    let near_start = t.lines().skip(1).any(|l| {
-        let f: Vec<f64> = l.split(',').skip(4).take(3).map(|v| v.parse().unwrap()).collect();
+    let near_start = trajectory_rows(&t).iter().any(|r| {
+        let f = &r.observed;
         (0..3).map(|i| (f[i] - scene.start[i]).powi(2)).sum::<f64>().sqrt() < 2.0 * scene.goal_radius.max(0.1)
     });
     assert!(near_start, "the second leg never came back to the start");

@@ -15,6 +15,14 @@ fn launch(tmp: &Scratch, base: &str, edits: &[(&str, &str)], out: &str) -> Run {
     run
 }
 
+/// Column `name` of the synchroniser's work rows in cycles.csv text.
+fn synchroniser_work(cycles: &str, name: &str) -> Vec<String> {
+    let (header, rows) = csv_table(cycles);
+    let col = |n: &str| column_index(&header, n);
+    let (m, w, i) = (col("module"), col("what"), col(name));
+    rows.into_iter().filter(|f| f[m] == "synchroniser" && f[w] == "work").map(|mut f| f.swap_remove(i)).collect()
+}
+
 /// The modules the supervisor started, and the program in the synchroniser's slot.
 fn started(run: &Run) -> (Vec<String>, String) {
     let p = run.processes();
@@ -40,16 +48,13 @@ fn mppi_reaches_the_goal_on_di_boxes_and_repeats_byte_for_byte() {
         let t = run.file("trajectory.csv");
         let cycles = cycles_of(&t);
         assert_eq!(cycles, (1..=cycles.len() as u64).collect::<Vec<_>>(), "every cycle on disk, in order");
-        assert!(t.lines().skip(1).all(|l| l.split(',').nth(2) == Some("5")), "source: the controller (SOURCE_MPPI)");
+        assert!(csv_column(&t, "source").iter().all(|s| s == "5"), "source: the controller (SOURCE_MPPI)");
         check_processes(&run);
         // One MPPI computation per cycle in cycles.csv, each of the settings' one iteration.
         let c = run.file("cycles.csv");
-        let work: Vec<&str> = c
-            .lines()
-            .filter(|l| l.split(',').nth(1) == Some("synchroniser") && l.split(',').nth(2) == Some("work"))
-            .collect();
+        let work = synchroniser_work(&c, "done");
         assert_eq!(work.len(), cycles.len(), "{c}");
-        assert!(work.iter().all(|l| l.split(',').nth(8) == Some("1")), "{work:?}");
+        assert!(work.iter().all(|d| d == "1"), "{work:?}");
         trajectories.push(t);
     }
     assert_eq!(trajectories[0], trajectories[1], "lockstep MPPI repeats for a seed");
@@ -83,17 +88,11 @@ fn mppi_in_realtime_ends_by_itself_with_its_cycles_recorded() {
     let n = cycles_of(&run.file("trajectory.csv")).len();
     assert!(n >= 1, "cycles on disk");
     let c = run.file("cycles.csv");
-    let work: Vec<f64> = c
-        .lines()
-        .filter(|l| l.split(',').nth(1) == Some("synchroniser") && l.split(',').nth(2) == Some("work"))
-        .map(|l| l.split(',').nth(5).unwrap().parse().unwrap())
-        .collect();
+    let work: Vec<f64> = synchroniser_work(&c, "duration_us").iter().map(|d| d.parse().unwrap()).collect();
     assert_eq!(work.len(), n, "{c}");
     // The computations fit their budget (0.8 × Δt × time_scale = 80 ms; one iteration here):
     // the median, as a loaded 2-core machine may stall any single one.
-    let mut sorted = work.clone();
-    sorted.sort_by(f64::total_cmp);
-    let median = sorted[sorted.len() / 2];
+    let median = aura_stats::median(&work).expect("work rows");
     eprintln!("MPPI per cycle (µs): {work:?}");
     assert!(median < 80_000.0, "median MPPI cycle {median} µs: {work:?}");
 }

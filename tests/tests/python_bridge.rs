@@ -175,14 +175,14 @@ fn worst_arc_miss(run: &Run) -> f64 {
         position_weight: 1.0,
         angle_weight: 1.0,
     };
-    // The scenario's Δt is 1 s. Columns: cycle, plan, source, fallbacks, x0..x2 (observed), nominal0..2, u0, u1.
+    // The scenario's Δt is 1 s.
     let mut x = State::<3>::from_column_slice(&start);
     let mut worst: f64 = 0.0;
-    for row in run.file("trajectory.csv").lines().skip(1) {
-        let f: Vec<f64> = row.split(',').map(|v| v.parse().expect("a number")).collect();
-        let arc = car.propagate(&x, &Control::<2>::new(f[10], f[11]), 1.0);
-        worst = worst.max(((f[4] - arc[0]).powi(2) + (f[5] - arc[1]).powi(2)).sqrt());
-        x = State::<3>::new(f[4], f[5], f[6]);
+    for r in trajectory_rows(&run.file("trajectory.csv")) {
+        let (o, u) = (&r.observed, &r.control);
+        let arc = car.propagate(&x, &Control::<2>::new(u[0], u[1]), 1.0);
+        worst = worst.max(((o[0] - arc[0]).powi(2) + (o[1] - arc[1]).powi(2)).sqrt());
+        x = State::<3>::new(o[0], o[1], o[2]);
     }
     worst
 }
@@ -300,14 +300,13 @@ fn push_misses(run: &Run) -> (f64, f64) {
     let SystemSpec::Pushing(model) = &scene.system else { panic!("push_table is a pushing scene") };
     let mut x = State::<3>::from_column_slice(&scene.start);
     let (mut pos, mut ang, mut n) = (0.0, 0.0, 0.0);
-    // Columns: cycle, plan, source, fallbacks, x0..x2 (observed), nominal0..2, u0..u2.
-    for row in run.file("trajectory.csv").lines().skip(1) {
-        let f: Vec<f64> = row.split(',').map(|v| v.parse().expect("a number")).collect();
-        let want = model.propagate(&x, &Control::<3>::new(f[10], f[11], f[12]), scene.control_duration);
-        pos += ((f[4] - want[0]).powi(2) + (f[5] - want[1]).powi(2)).sqrt();
-        ang += aura_model::angle::wrap(f[6] - want[2]).abs();
+    for r in trajectory_rows(&run.file("trajectory.csv")) {
+        let (o, u) = (&r.observed, &r.control);
+        let want = model.propagate(&x, &Control::<3>::new(u[0], u[1], u[2]), scene.control_duration);
+        pos += ((o[0] - want[0]).powi(2) + (o[1] - want[1]).powi(2)).sqrt();
+        ang += aura_model::angle::wrap(o[2] - want[2]).abs();
         n += 1.0;
-        x = State::<3>::new(f[4], f[5], f[6]);
+        x = State::<3>::new(o[0], o[1], o[2]);
     }
     assert!(n > 0.0, "no cycles in trajectory.csv");
     (pos / n, ang / n)

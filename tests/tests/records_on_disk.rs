@@ -129,8 +129,8 @@ fn killed_while_cycles_run(base: &str, edits: &[(&str, &str)]) {
     assert!(summary.contains(&format!("\"cycles\": {n},")), "{summary}");
     // Every row of cycles.csv is whole after the rebuild (`aura trace` read it).
     let csv = run.file("cycles.csv");
-    let fields = csv.lines().next().unwrap().split(',').count();
-    assert!(csv.lines().all(|l| l.split(',').count() == fields));
+    let (header, rows) = csv_table(&csv);
+    assert!(csv.ends_with('\n') && rows.iter().all(|f| f.len() == header.len()));
 }
 
 #[test]

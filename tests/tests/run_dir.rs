@@ -40,7 +40,7 @@ fn stderr(o: &Output) -> String {
 
 fn pids(out: &Path) -> Vec<u32> {
     let text = std::fs::read_to_string(out.join("processes.csv")).unwrap_or_default();
-    csv_records(&text).into_iter().skip(1).filter_map(|f| f.get(1)?.parse().ok()).collect()
+    read_processes(&text).into_iter().map(|p| p.pid).collect()
 }
 
 #[test]

@@ -10,13 +10,13 @@ use std::time::Duration;
 /// The cycles in which `module` did work (cycles.csv), with the work done (iterations,
 /// steps: 0 for the optimiser's empty answer to a target that is not for it).
 fn work(cycles_csv: &str, module: &str) -> Vec<(u64, u64)> {
-    let mut out: Vec<(u64, u64)> = cycles_csv
-        .lines()
-        .skip(1)
-        .filter_map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            (f[1] == module && f[2] == "work").then(|| (f[0].parse().unwrap(), f[8].parse().unwrap()))
-        })
+    let (header, rows) = csv_table(cycles_csv);
+    let col = |n: &str| column_index(&header, n);
+    let (c, m, w, d) = (col("cycle"), col("module"), col("what"), col("done"));
+    let mut out: Vec<(u64, u64)> = rows
+        .iter()
+        .filter(|f| f[m] == module && f[w] == "work")
+        .map(|f| (f[c].parse().unwrap(), f[d].parse().unwrap()))
         .collect();
     out.dedup();
     out

@@ -40,18 +40,23 @@ fn pong(run_id: u64) {
     }
 }
 
-fn pct(v: &mut [f64], q: f64) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[((q * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1]
+#[derive(Debug, clap::Parser)]
+struct Args {
+    /// Round trips to time.
+    #[arg(default_value_t = 5000)]
+    n: u64,
+    /// Be the child that answers every ping of this run id (the parent starts it).
+    #[arg(long, hide = true)]
+    pong: Option<u64>,
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    if args.get(1).map(String::as_str) == Some("--pong") {
-        pong(args[2].parse().unwrap());
+    let args = <Args as clap::Parser>::parse();
+    if let Some(run_id) = args.pong {
+        pong(run_id);
         return;
     }
-    let n: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(5000);
+    let n = args.n;
     let run_id = std::process::id() as u64 | 0xbe00_0000_0000;
     let group = Group::for_run(run_id);
     group.create_root().unwrap();
@@ -82,13 +87,14 @@ fn main() {
         }
         tx.send(PlantState { header: bus.header(u64::MAX), state: Vector::default() }).unwrap();
         let _ = child.wait();
-        for (name, v) in [("ping (parent → child)", &mut there), ("pong (child → parent)", &mut back)] {
+        for (name, v) in [("ping (parent → child)", &there), ("pong (child → parent)", &back)] {
+            let pct = |q| aura_stats::quantile_of(v, q).unwrap_or(f64::NAN);
             println!(
                 "{name}: n = {}, one-way µs p50 {:.1}, p99 {:.1}, max {:.1}",
                 v.len(),
-                pct(v, 0.5),
-                pct(v, 0.99),
-                pct(v, 1.0)
+                pct(0.5),
+                pct(0.99),
+                pct(1.0)
             );
         }
     }

@@ -6,7 +6,8 @@ use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use std::path::Path;
 
-pub const HEADER: &str = "face,side,distance,dx,dy,dtheta";
+/// The columns, in order.
+pub const COLUMNS: [&str; 6] = ["face", "side", "distance", "dx", "dy", "dtheta"];
 
 /// The push faces, as fractions of a turn of the face's outward normal from the object's +x.
 pub const FACES: [f64; 4] = [0.0, 0.25, 0.5, 0.75];
@@ -37,22 +38,34 @@ impl Dataset {
     pub fn load(path: &Path) -> Result<Self, String> {
         let at = |line: usize, why: String| format!("{} line {line}: {why}", path.display());
         let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        let mut lines = text.lines();
-        match lines.next() {
-            Some(h) if h.trim() == HEADER => {}
-            other => return Err(at(1, format!("the header must be `{HEADER}`, got `{}`", other.unwrap_or("")))),
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
+        let mut records = reader.records();
+        let header = COLUMNS.join(",");
+        match records.next() {
+            Some(Ok(h)) if h.iter().eq(COLUMNS) => {}
+            other => {
+                let got =
+                    other.and_then(Result::ok).map(|h| h.iter().collect::<Vec<_>>().join(",")).unwrap_or_default();
+                return Err(at(1, format!("the header must be `{header}`, got `{got}`")));
+            }
         }
         let mut pushes = Vec::new();
-        for (i, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
-            let n = i + 2;
-            let v: Vec<&str> = line.split(',').collect();
+        for record in records {
+            let v = record.map_err(|e| format!("{}: {e}", path.display()))?;
+            if v.iter().all(str::is_empty) {
+                continue;
+            }
+            let n = v.position().map_or(0, |p| p.line() as usize);
             if v.len() != 6 {
                 return Err(at(n, format!("expected 6 fields, got {}", v.len())));
             }
             let mut x = [0.0; 6];
-            for (k, (s, name)) in v.iter().zip(HEADER.split(',')).enumerate() {
+            for (k, (s, name)) in v.iter().zip(COLUMNS).enumerate() {
                 x[k] = s
-                    .trim()
                     .parse::<f64>()
                     .ok()
                     .filter(|f| f.is_finite())
@@ -127,18 +140,19 @@ mod tests {
 
     #[test]
     fn reads_pushes_and_refuses_bad_lines_by_line_and_field() {
-        let ok = write("ok.csv", &format!("{HEADER}\n0.25,0.1,0.05,0.01,0.02,0.1\n0,0,0,0,0,0\n"));
+        let h = COLUMNS.join(",");
+        let ok = write("ok.csv", &format!("{h}\n0.25,0.1,0.05,0.01,0.02,0.1\n0,0,0,0,0,0\n"));
         let d = Dataset::load(&ok).unwrap();
         assert_eq!(d.pushes.len(), 2);
         assert!((d.mean_displacement() - 0.5 * 0.01f64.hypot(0.02)).abs() < 1e-15);
         for (text, says) in [
             ("a,b\n", "line 1: the header"),
-            (&format!("{HEADER}\n0.3,0,0,0,0,0\n") as &str, "line 2: field `face`"),
-            (&format!("{HEADER}\n0,0.5,0,0,0,0\n"), "line 2: field `side`"),
-            (&format!("{HEADER}\n0,0,0.2,0,0,0\n"), "line 2: field `distance`"),
-            (&format!("{HEADER}\n0,0,0,NaN,0,0\n"), "line 2: field `dx`"),
-            (&format!("{HEADER}\n0,0,0,0,0\n"), "line 2: expected 6 fields"),
-            (&format!("{HEADER}\n"), "no pushes"),
+            (&format!("{h}\n0.3,0,0,0,0,0\n") as &str, "line 2: field `face`"),
+            (&format!("{h}\n0,0.5,0,0,0,0\n"), "line 2: field `side`"),
+            (&format!("{h}\n0,0,0.2,0,0,0\n"), "line 2: field `distance`"),
+            (&format!("{h}\n0,0,0,NaN,0,0\n"), "line 2: field `dx`"),
+            (&format!("{h}\n0,0,0,0,0\n"), "line 2: expected 6 fields"),
+            (&format!("{h}\n"), "no pushes"),
         ] {
             let e = Dataset::load(&write("bad.csv", text)).unwrap_err();
             assert!(e.contains(says) && e.contains("bad.csv"), "{e}");

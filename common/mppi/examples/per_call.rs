@@ -10,11 +10,9 @@ fn scene(name: &str) -> Scene {
     Scene::load(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../../config/scenes/{name}.toml"))).unwrap()
 }
 
-/// The q-quantile of the times, in ms.
+/// The q-quantile (nearest rank) of the times, in ms.
 fn quantile_ms(v: &[Duration], q: f64) -> f64 {
-    let mut v = v.to_vec();
-    v.sort();
-    v[((v.len() - 1) as f64 * q).round() as usize].as_secs_f64() * 1e3
+    aura_stats::quantile_of(&v.iter().map(|d| d.as_secs_f64() * 1e3).collect::<Vec<f64>>(), q).unwrap_or(f64::NAN)
 }
 
 struct Measure {
@@ -80,11 +78,18 @@ fn measure<const NX: usize, const NU: usize, S: System<NX, NU>>(system: &S, scen
     }
 }
 
+#[derive(Debug, clap::Parser)]
+struct Args {
+    /// Also run a noise-free closed loop from each scene's start.
+    #[arg(long)]
+    closed_loop: bool,
+}
+
 fn main() {
+    let Args { closed_loop } = clap::Parser::parse();
     if let Ok(load) = std::fs::read_to_string("/proc/loadavg") {
         println!("load average {}", load.trim());
     }
-    let closed_loop = std::env::args().any(|a| a == "--closed-loop");
     for name in ["car_two_routes", "di_boxes", "push_table"] {
         let s = scene(name);
         s.visit(Measure { closed_loop });

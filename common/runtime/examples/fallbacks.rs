@@ -11,13 +11,17 @@ use aura_runtime::inprocess::run_lockstep;
 use aura_runtime::{ClockMode, Scenario};
 use std::process::ExitCode;
 
+#[derive(Debug, clap::Parser)]
+struct Args {
+    /// The scenario file.
+    scenario: std::path::PathBuf,
+    /// The run's seed.
+    seed: u64,
+}
+
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let (Some(path), Some(Ok(seed))) = (args.first(), args.get(1).map(|s| s.parse::<u64>())) else {
-        eprintln!("usage: fallbacks SCENARIO SEED");
-        return ExitCode::from(2);
-    };
-    let mut scenario = match Scenario::load(path) {
+    let Args { scenario: path, seed } = clap::Parser::parse();
+    let mut scenario = match Scenario::load(&path) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("fallbacks: {e}");

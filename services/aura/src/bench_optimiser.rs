@@ -57,17 +57,16 @@ pub fn run(a: OptimiserBenchArgs) -> Result<ExitCode> {
     for b in &a.samples {
         for (n, _) in &pools {
             let cell = || raw.iter().filter(|r| r.0 == *b && r.1 == *n);
-            let mut t: Vec<f64> = cell().map(|r| r.3).collect();
-            let mut cpu: Vec<f64> = cell().map(|r| r.4).collect();
-            t.sort_by(f64::total_cmp);
-            cpu.sort_by(f64::total_cmp);
+            let t = aura_stats::sorted(&cell().map(|r| r.3).collect::<Vec<f64>>());
+            let cpu: Vec<f64> = cell().map(|r| r.4).collect();
+            let median = |v: &[f64]| aura_stats::median(v).expect("at least one repetition");
             table.push(Cell {
                 b: *b,
                 threads: *n,
-                median_ms: t[t.len() / 2] * 1e3,
+                median_ms: median(&t) * 1e3,
                 min_ms: t[0] * 1e3,
                 max_ms: t[t.len() - 1] * 1e3,
-                cpu_ms: cpu[cpu.len() / 2] * 1e3,
+                cpu_ms: median(&cpu) * 1e3,
             });
         }
     }
@@ -76,21 +75,27 @@ pub fn run(a: OptimiserBenchArgs) -> Result<ExitCode> {
         let p = a.out.join(name);
         std::fs::write(&p, text).with_context(|| format!("cannot write {}", p.display()))
     };
-    let mut csv = String::from("b,threads,repetition,seconds,cpu_seconds\n");
-    for (b, n, r, s, c) in &raw {
-        let _ = writeln!(csv, "{b},{n},{r},{s:.9},{c:.9}");
-    }
-    write("optimiser_raw.csv", &csv)?;
-    let mut csv = String::from("b,threads,median_ms,min_ms,max_ms,cpu_median_ms,row_steps_per_second\n");
-    for c in &table {
+    let raw_rows = raw.iter().map(|(b, n, r, s, c)| {
+        [b.to_string(), n.to_string(), r.to_string(), format!("{s:.9}"), format!("{c:.9}")].to_vec()
+    });
+    let header = ["b", "threads", "repetition", "seconds", "cpu_seconds"];
+    crate::csv_file::write(&a.out.join("optimiser_raw.csv"), &header, raw_rows)?;
+    let rows = table.iter().map(|c| {
         let rate = (c.b * a.iterations) as f64 / (c.median_ms / 1e3);
-        let _ = writeln!(
-            csv,
-            "{},{},{:.4},{:.4},{:.4},{:.4},{rate:.0}",
-            c.b, c.threads, c.median_ms, c.min_ms, c.max_ms, c.cpu_ms
-        );
-    }
-    write("optimiser.csv", &csv)?;
+        let ms = |v: f64| format!("{v:.4}");
+        [
+            c.b.to_string(),
+            c.threads.to_string(),
+            ms(c.median_ms),
+            ms(c.min_ms),
+            ms(c.max_ms),
+            ms(c.cpu_ms),
+            format!("{rate:.0}"),
+        ]
+        .to_vec()
+    });
+    let header = ["b", "threads", "median_ms", "min_ms", "max_ms", "cpu_median_ms", "row_steps_per_second"];
+    crate::csv_file::write(&a.out.join("optimiser.csv"), &header, rows)?;
     let md = markdown(&a, &table, &load_before);
     write("optimiser.md", &md)?;
     let mut chart = LineChart::new(

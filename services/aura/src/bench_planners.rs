@@ -4,6 +4,7 @@ use aura_model::{Scene, System, SystemVisitor};
 use aura_planning::planner::build;
 use aura_planning::record::{run_recorded, Limit, RunRecord};
 use aura_planning::{PlannerKind, PlannerSettings, Problem};
+use aura_stats::median_with_failures;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::Write;
@@ -178,15 +179,6 @@ struct Row {
     solved: usize,
     runs: usize,
     cost_at: [Option<f64>; 4],
-}
-
-/// Median of the values, `None` if fewer than half the runs have one (an unsolved run
-/// counts as +∞, as OMPL's benchmark tools do).
-pub(crate) fn median_with_failures(values: &[Option<f64>]) -> Option<f64> {
-    let mut v: Vec<f64> = values.iter().map(|x| x.unwrap_or(f64::INFINITY)).collect();
-    v.sort_by(f64::total_cmp);
-    let m = if v.len() % 2 == 1 { v[v.len() / 2] } else { 0.5 * (v[v.len() / 2 - 1] + v[v.len() / 2]) };
-    m.is_finite().then_some(m)
 }
 
 impl Row {

@@ -60,16 +60,17 @@ pub fn run(a: PushingBenchArgs) -> Result<ExitCode> {
         ("f(u) and the loss gradient (one backward pass)", vjp),
         ("f(u) and the full ∂f/∂u (three backward passes)", full),
     ] {
+        let median = aura_stats::median(&t).expect("at least one repeat");
         println!(
             "pushing model, b = {} × {} steps, {what}: {:.3} s (median of {}; min {:.3}, max {:.3}), {:.2} µs per sample-step; one 1 s interval: {}",
             a.samples,
             a.steps,
-            t[t.len() / 2],
+            median,
             t.len(),
             t[0],
             t[t.len() - 1],
-            1e6 * t[t.len() / 2] / (a.samples * a.steps) as f64,
-            if t[t.len() / 2] <= 1.0 { "fits" } else { "does not fit" }
+            1e6 * median / (a.samples * a.steps) as f64,
+            if median <= 1.0 { "fits" } else { "does not fit" }
         );
     }
     std::hint::black_box(checksum);
@@ -78,13 +79,12 @@ pub fn run(a: PushingBenchArgs) -> Result<ExitCode> {
 
 /// Sorted wall times of `repeats` runs of `f`.
 fn time(repeats: usize, mut f: impl FnMut()) -> Vec<f64> {
-    let mut t: Vec<f64> = (0..repeats.max(1))
+    let t: Vec<f64> = (0..repeats.max(1))
         .map(|_| {
             let start = Instant::now();
             f();
             start.elapsed().as_secs_f64()
         })
         .collect();
-    t.sort_by(f64::total_cmp);
-    t
+    aura_stats::sorted(&t)
 }

@@ -2,12 +2,12 @@
 //! cycle as the replanner runs it (find the next root, re-root, search for the cycle's
 //! budget), beside a fresh planner's steady rate over the same number of iterations.
 use crate::bench_planners::{fmt, runs_bar, SHIPPED_SCENES};
-use crate::trace::quantile;
 use anyhow::{Context, Result};
 use aura_model::rng::{self, Rng};
 use aura_model::{Scene, System, SystemVisitor};
 use aura_planning::record::{run_recorded, Limit};
 use aura_planning::{build, AnytimePlanner, Budget, NodeId, PlannerKind, PlannerSettings, Problem};
+use aura_stats::quantile_of;
 use clap::Args;
 use indicatif::ProgressBar;
 use rand::Rng as _;
@@ -97,7 +97,7 @@ pub fn run(mut args: ReplanBenchArgs) -> Result<ExitCode> {
             let label = format!("{} {kind}", scene.name);
             let session = scene.visit(OneSession { kind, args: &args, bar: &bar, label: &label });
             let csv = args.out.join(format!("{}-{kind}.csv", scene.name));
-            std::fs::write(&csv, session.csv()).with_context(|| format!("cannot write {}", csv.display()))?;
+            crate::csv_file::write(&csv, &Session::HEADER, session.rows())?;
             rows.push(Row { scene: scene.name.clone(), kind, session });
             bar.inc(1);
         }
@@ -166,30 +166,42 @@ struct Session {
 }
 
 impl Session {
-    fn csv(&self) -> String {
-        let mut s = String::from(
-            "cycle,rerooted,via,find_us,reroot_us,search_us,iterations,search_it_per_s,tree_nodes,witnesses,best_cost,rss_kb\n",
-        );
+    /// The columns of SCENE-PLANNER.csv.
+    const HEADER: [&str; 12] = [
+        "cycle",
+        "rerooted",
+        "via",
+        "find_us",
+        "reroot_us",
+        "search_us",
+        "iterations",
+        "search_it_per_s",
+        "tree_nodes",
+        "witnesses",
+        "best_cost",
+        "rss_kb",
+    ];
+
+    /// One row per cycle, in [`Session::HEADER`]'s order.
+    fn rows(&self) -> impl Iterator<Item = Vec<String>> + '_ {
         let opt = |v: Option<String>| v.unwrap_or_default();
-        for c in &self.cycles {
-            let _ = writeln!(
-                s,
-                "{},{},{},{:.3},{:.3},{:.3},{},{:.0},{},{},{},{}",
-                c.cycle,
-                c.rerooted(),
-                c.via.name(),
-                c.find_ns as f64 / 1e3,
-                c.reroot_ns as f64 / 1e3,
-                c.search_ns as f64 / 1e3,
-                c.iterations,
-                c.search_rate(),
-                c.tree_nodes,
+        let us = |ns: u64| format!("{:.3}", ns as f64 / 1e3);
+        self.cycles.iter().map(move |c| {
+            vec![
+                c.cycle.to_string(),
+                c.rerooted().to_string(),
+                c.via.name().to_string(),
+                us(c.find_ns),
+                us(c.reroot_ns),
+                us(c.search_ns),
+                c.iterations.to_string(),
+                format!("{:.0}", c.search_rate()),
+                c.tree_nodes.to_string(),
                 opt(c.witnesses.map(|w| w.to_string())),
                 opt(c.best_cost.map(|b| format!("{b:.6}"))),
                 opt(c.rss_kb.map(|r| r.to_string())),
-            );
-        }
-        s
+            ]
+        })
     }
 }
 
@@ -302,12 +314,6 @@ fn rss_base_cycle(reroots: u64) -> u64 {
     (reroots / 5).clamp(1, 100)
 }
 
-/// `q`-quantile of the values, `None` when there are none.
-fn quantile_of(mut v: Vec<f64>, q: f64) -> Option<f64> {
-    v.sort_by(f64::total_cmp);
-    (!v.is_empty()).then(|| quantile(&v, q))
-}
-
 /// The value with 2 digits, in bold when it misses its goal.
 fn with_goal(v: Option<f64>, met: impl Fn(f64) -> bool) -> String {
     match v {
@@ -336,9 +342,9 @@ fn render(rows: &[Row], args: &ReplanBenchArgs) -> String {
     for r in rows {
         let cs = &r.session.cycles;
         let rerooted: Vec<&Cycle> = cs.iter().filter(|c| c.rerooted()).collect();
-        let rate = quantile_of(cs.iter().map(Cycle::search_rate).collect(), 0.5);
+        let rate = quantile_of(&cs.iter().map(Cycle::search_rate).collect::<Vec<f64>>(), 0.5);
         let reroot_us: Vec<f64> = rerooted.iter().map(|c| c.reroot_ns as f64 / 1e3).collect();
-        let share = quantile_of(rerooted.iter().map(|c| c.reroot_share()).collect(), 0.5);
+        let share = quantile_of(&rerooted.iter().map(|c| c.reroot_share()).collect::<Vec<f64>>(), 0.5);
         let last = cs.last().expect("at least one cycle");
         let max_ratio = cs.iter().filter_map(Cycle::witness_ratio).reduce(f64::max);
         let rss_base = cs.iter().find(|c| c.cycle == k).and_then(|c| c.rss_kb);
@@ -354,10 +360,10 @@ fn render(rows: &[Row], args: &ReplanBenchArgs) -> String {
             r.session.reference_rate,
             fmt(rate, 0),
             with_goal(rate.map(|x| x / r.session.reference_rate), |q| q >= GOAL_RATE),
-            fmt(quantile_of(reroot_us.clone(), 0.5), 1),
-            fmt(quantile_of(reroot_us, 0.95), 1),
+            fmt(quantile_of(&reroot_us, 0.5), 1),
+            fmt(quantile_of(&reroot_us, 0.95), 1),
             fmt(share, 3),
-            fmt(quantile_of(cs.iter().map(|c| c.tree_nodes as f64).collect(), 0.5), 0),
+            fmt(quantile_of(&cs.iter().map(|c| c.tree_nodes as f64).collect::<Vec<f64>>(), 0.5), 0),
             last.tree_nodes,
             with_goal(last.witness_ratio(), |q| q <= GOAL_WITNESSES),
             with_goal(max_ratio, |q| q <= GOAL_WITNESSES),

@@ -2,10 +2,11 @@
 //!
 //! Each run drives a serial planner one iteration per call and times every call; an
 //! iteration belongs to bin N when the tree held N to 2N − 1 nodes as it started.
-use crate::bench_planners::{fmt, median_with_failures, runs_bar, SHIPPED_SCENES};
+use crate::bench_planners::{fmt, runs_bar, SHIPPED_SCENES};
 use anyhow::{Context, Result};
 use aura_model::{number, Scene, System, SystemVisitor};
 use aura_planning::{build, Budget, PlannerKind, PlannerSettings, Problem};
+use aura_stats::median_with_failures;
 use clap::Args;
 use indicatif::ProgressBar;
 use serde::Serialize;

@@ -6,6 +6,7 @@
 mod replan;
 
 use anyhow::{bail, Context, Result};
+use aura_stats::{quantile, sorted};
 use clap::Args;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -36,30 +37,23 @@ fn rebuild(dir: &std::path::Path) -> Result<()> {
     Ok(())
 }
 
-/// The `q`-quantile (0..=1) of sorted values, nearest rank.
-pub(crate) fn quantile(sorted: &[f64], q: f64) -> f64 {
-    let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
-    sorted[rank - 1]
+/// cycles.csv as its header and rows, every row as long as the header.
+struct Csv {
+    header: csv::StringRecord,
+    rows: Vec<csv::StringRecord>,
 }
 
-/// cycles.csv split into its header and rows, every row as long as the header.
-struct Csv<'a> {
-    header: Vec<&'a str>,
-    rows: Vec<Vec<&'a str>>,
-}
-
-impl<'a> Csv<'a> {
-    fn parse(csv: &'a str) -> Result<Csv<'a>> {
+impl Csv {
+    fn parse(text: &str) -> Result<Csv> {
         // A live run's file may end in a row still being written: only complete lines count.
-        let complete = match csv.rfind('\n') {
-            Some(i) if !csv.ends_with('\n') => &csv[..=i],
-            _ => csv,
-        };
-        let mut lines = complete.lines();
-        let header: Vec<&str> = lines.next().context("cycles.csv is empty")?.split(',').collect();
+        let mut reader = aura_runtime::supervisor::journal::csv_reader(text);
+        let header = reader.headers().context("cycles.csv")?.clone();
+        if header.is_empty() {
+            bail!("cycles.csv is empty");
+        }
         let mut rows = Vec::new();
-        for (i, line) in lines.enumerate() {
-            let f: Vec<&str> = line.split(',').collect();
+        for (i, row) in reader.records().enumerate() {
+            let f = row.with_context(|| format!("cycles.csv line {}", i + 2))?;
             if f.len() != header.len() {
                 bail!("cycles.csv line {}: {} fields, expected {}", i + 2, f.len(), header.len());
             }
@@ -69,7 +63,7 @@ impl<'a> Csv<'a> {
     }
 
     fn col(&self, name: &str) -> Result<usize> {
-        self.header.iter().position(|h| *h == name).with_context(|| format!("cycles.csv has no `{name}` column"))
+        self.header.iter().position(|h| h == name).with_context(|| format!("cycles.csv has no `{name}` column"))
     }
 }
 
@@ -84,14 +78,14 @@ fn durations(csv: &str) -> Result<BTreeMap<(String, String), Vec<f64>>> {
     let (m, w, d) = (csv.col("module")?, csv.col("what")?, csv.col("duration_us")?);
     let mut out: BTreeMap<(String, String), Vec<f64>> = BTreeMap::new();
     for (i, f) in csv.rows.iter().enumerate() {
-        if f[w] == "answer" {
+        if &f[w] == "answer" {
             // Not a span: the bridge's answer against its due time (`answers`).
             continue;
         }
-        let v: f64 = parse(i, "duration", f[d])?;
+        let v: f64 = parse(i, "duration", &f[d])?;
         // A hop is named by its message; the receiver is in the module column.
         let key = if f[w].starts_with("hop:") {
-            ("bus".to_string(), format!("{} → {}", f[w], f[m]))
+            ("bus".to_string(), format!("{} → {}", &f[w], &f[m]))
         } else {
             (f[m].to_string(), f[w].to_string())
         };
@@ -109,9 +103,9 @@ fn answers(csv: &str) -> Result<Vec<(f64, bool)>> {
     let csv = Csv::parse(csv)?;
     let (w, start, end, flags) = (csv.col("what")?, csv.col("start_s")?, csv.col("end_s")?, csv.col("flags")?);
     let mut out = Vec::new();
-    for (i, f) in csv.rows.iter().enumerate().filter(|(_, f)| f[w] == "answer") {
-        let (due, came): (f64, f64) = (parse(i, "start_s", f[start])?, parse(i, "end_s", f[end])?);
-        let bits: u32 = parse(i, "flags", f[flags])?;
+    for (i, f) in csv.rows.iter().enumerate().filter(|(_, f)| &f[w] == "answer") {
+        let (due, came): (f64, f64) = (parse(i, "start_s", &f[start])?, parse(i, "end_s", &f[end])?);
+        let bits: u32 = parse(i, "flags", &f[flags])?;
         out.push(((came - due) * 1e3, bits & FLAG_LATE != 0));
     }
     Ok(out)
@@ -119,8 +113,7 @@ fn answers(csv: &str) -> Result<Vec<(f64, bool)>> {
 
 /// The answers' table: how many, how many late, and the percentiles of answer − due.
 fn answers_table(answers: &[(f64, bool)]) -> String {
-    let mut v: Vec<f64> = answers.iter().map(|a| a.0).collect();
-    v.sort_by(f64::total_cmp);
+    let v = sorted(&answers.iter().map(|a| a.0).collect::<Vec<f64>>());
     let late = answers.iter().filter(|a| a.1).count();
     format!(
         "bridge answer − due time (ms; negative = early)\n{:>7} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9}\n{:>7} {:>7} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2}\n",
@@ -148,8 +141,7 @@ fn table(groups: &BTreeMap<(String, String), Vec<f64>>) -> String {
         "module", "span", "count", "p50 µs", "p95 µs", "p99 µs", "max µs"
     );
     for ((module, what), v) in groups {
-        let mut v = v.clone();
-        v.sort_by(f64::total_cmp);
+        let v = sorted(v);
         s += &format!(
             "{:<14} {:<36} {:>7} {:>11.1} {:>11.1} {:>11.1} {:>11.1}\n",
             module,
@@ -209,8 +201,7 @@ mod tests {
             csv += &format!("{i},executor,hop:command,0,0,5.0,0,ns,0,0\n");
         }
         let g = durations(&csv).unwrap();
-        let mut d = g[&("synchroniser".to_string(), "decision".to_string())].clone();
-        d.sort_by(f64::total_cmp);
+        let d = sorted(&g[&("synchroniser".to_string(), "decision".to_string())]);
         assert_eq!((quantile(&d, 0.5), quantile(&d, 0.99), quantile(&d, 1.0)), (50.0, 99.0, 100.0));
         assert!(g.contains_key(&("bus".to_string(), "hop:command → executor".to_string())));
         assert!(table(&g).contains("decision"));

@@ -21,15 +21,15 @@ fn replan_bench_writes_cycles_and_table() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 
     let csv = std::fs::read_to_string(out.join("car_two_routes-sst.csv")).unwrap();
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}"));
-    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let mut reader = csv::Reader::from_reader(csv.as_bytes());
+    let header = reader.headers().unwrap().clone();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
+    let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
     assert_eq!(rows.len(), 20, "one row per cycle");
     for (i, r) in rows.iter().enumerate() {
         assert_eq!(r.len(), header.len(), "{r:?}");
-        assert_eq!(r[col("cycle")], (i + 1).to_string());
-        assert_eq!(r[col("iterations")], "100", "{r:?}");
+        assert_eq!(&r[col("cycle")], (i + 1).to_string());
+        assert_eq!(&r[col("iterations")], "100", "{r:?}");
         let rerooted: bool = r[col("rerooted")].parse().unwrap();
         let reroot_us: f64 = r[col("reroot_us")].parse().unwrap();
         assert_eq!(rerooted, reroot_us > 0.0, "{r:?}");
@@ -39,7 +39,7 @@ fn replan_bench_writes_cycles_and_table() {
         assert!(nodes >= 1 && witnesses <= 3 * nodes, "{r:?}");
         assert!(r[col("rss_kb")].parse::<u64>().unwrap() > 0, "{r:?}");
     }
-    assert!(rows.iter().any(|r| r[col("rerooted")] == "true"), "the session re-roots");
+    assert!(rows.iter().any(|r| &r[col("rerooted")] == "true"), "the session re-roots");
 
     let table = std::fs::read_to_string(out.join("table.md")).unwrap();
     assert!(table.contains("| witnesses / nodes (max) | RSS kB at cycle 4 | RSS kB last | last / 4 |"), "{table}");

@@ -1,8 +1,11 @@
 //! trials.csv: one row per finished trial, appended and flushed as each trial ends, so an
 //! interrupted experiment keeps every trial it finished and resumes after the last one.
-//! The summary is always recomputed from this file, never from memory.
+//! The summary is always recomputed from this file, never from memory. Written and read
+//! with the `csv` crate (a field is quoted only where a comma, a quote or a line break
+//! needs it).
 use super::cells::Cell;
 use super::{HarnessConfig, HarnessError};
+use crate::csv_text;
 use std::io::Write;
 use std::path::Path;
 
@@ -44,7 +47,37 @@ pub struct TrialRow {
     pub run_dir: String,
 }
 
-pub const HEADER: &str = "experiment,cell,system,scenario,planner,strategy,t_init_s,dt_s,noise_scale,time_scale,trial,seed,exit_code,outcome,reached_goal,cycles,cost,first_plan_cost,mean_tracking_error,offline_s,execution_s,blocking_replan_s,task_time_s,fallbacks,restart_plans,commit,machine,run_dir";
+/// The columns of trials.csv.
+pub const HEADER: [&str; 28] = [
+    "experiment",
+    "cell",
+    "system",
+    "scenario",
+    "planner",
+    "strategy",
+    "t_init_s",
+    "dt_s",
+    "noise_scale",
+    "time_scale",
+    "trial",
+    "seed",
+    "exit_code",
+    "outcome",
+    "reached_goal",
+    "cycles",
+    "cost",
+    "first_plan_cost",
+    "mean_tracking_error",
+    "offline_s",
+    "execution_s",
+    "blocking_replan_s",
+    "task_time_s",
+    "fallbacks",
+    "restart_plans",
+    "commit",
+    "machine",
+    "run_dir",
+];
 
 impl TrialRow {
     pub fn from_summary(
@@ -125,42 +158,41 @@ impl TrialRow {
         ]
     }
 
-    /// The CSV line (no newline).
+    /// The CSV record (with its newline).
     pub fn to_csv(&self) -> String {
-        self.fields().iter().map(|f| quote(f)).collect::<Vec<_>>().join(",")
+        csv_text(&[self.fields()])
     }
 
-    /// Parses one CSV line in [`HEADER`]'s order.
-    pub fn from_csv(line: &str) -> Result<TrialRow, String> {
-        let f = split(line)?;
-        if f.len() != HEADER.split(',').count() {
-            return Err(format!("{} fields, expected {}", f.len(), HEADER.split(',').count()));
+    /// Reads one CSV record in [`HEADER`]'s order.
+    pub fn from_record(f: &csv::StringRecord) -> Result<TrialRow, String> {
+        if f.len() != HEADER.len() {
+            return Err(format!("{} fields, expected {}", f.len(), HEADER.len()));
         }
         let fl = |i: usize| -> Result<f64, String> {
-            match f[i].as_str() {
+            match &f[i] {
                 "" | "NaN" => Ok(f64::NAN),
                 s => s.parse().map_err(|_| format!("field {i}: `{s}` is not a number")),
             }
         };
         let int = |i: usize| -> Result<u64, String> {
-            f[i].parse().map_err(|_| format!("field {i}: `{}` is not a count", f[i]))
+            f[i].parse().map_err(|_| format!("field {i}: `{}` is not a count", &f[i]))
         };
         Ok(TrialRow {
-            experiment: f[0].clone(),
-            cell: f[1].clone(),
-            system: f[2].clone(),
-            scenario: f[3].clone(),
-            planner: f[4].clone(),
-            strategy: f[5].clone(),
+            experiment: f[0].to_string(),
+            cell: f[1].to_string(),
+            system: f[2].to_string(),
+            scenario: f[3].to_string(),
+            planner: f[4].to_string(),
+            strategy: f[5].to_string(),
             t_init_s: fl(6)?,
             dt_s: fl(7)?,
             noise_scale: fl(8)?,
             time_scale: fl(9)?,
             trial: int(10)? as usize,
             seed: int(11)?,
-            exit_code: f[12].parse().map_err(|_| format!("field 12: `{}` is not an exit code", f[12]))?,
-            outcome: f[13].clone(),
-            reached_goal: f[14].parse().map_err(|_| format!("field 14: `{}` is not true/false", f[14]))?,
+            exit_code: f[12].parse().map_err(|_| format!("field 12: `{}` is not an exit code", &f[12]))?,
+            outcome: f[13].to_string(),
+            reached_goal: f[14].parse().map_err(|_| format!("field 14: `{}` is not true/false", &f[14]))?,
             cycles: int(15)?,
             cost: fl(16)?,
             first_plan_cost: fl(17)?,
@@ -171,9 +203,9 @@ impl TrialRow {
             task_time_s: fl(22)?,
             fallbacks: int(23)?,
             restart_plans: int(24)?,
-            commit: f[25].clone(),
-            machine: f[26].clone(),
-            run_dir: f[27].clone(),
+            commit: f[25].to_string(),
+            machine: f[26].to_string(),
+            run_dir: f[27].to_string(),
         })
     }
 }
@@ -188,35 +220,6 @@ fn num(v: f64) -> String {
     }
 }
 
-fn quote(f: &str) -> String {
-    if f.contains([',', '"', '\n']) {
-        format!("\"{}\"", f.replace('"', "\"\""))
-    } else {
-        f.to_string()
-    }
-}
-
-fn split(line: &str) -> Result<Vec<String>, String> {
-    let mut out = vec![String::new()];
-    let mut quoted = false;
-    let mut chars = line.chars().peekable();
-    while let Some(ch) = chars.next() {
-        match (ch, quoted) {
-            ('"', true) if chars.peek() == Some(&'"') => {
-                chars.next();
-                out.last_mut().expect("never empty").push('"');
-            }
-            ('"', _) => quoted = !quoted,
-            (',', false) => out.push(String::new()),
-            (c, _) => out.last_mut().expect("never empty").push(c),
-        }
-    }
-    if quoted {
-        return Err("an unterminated quote".into());
-    }
-    Ok(out)
-}
-
 /// The rows of DIR/trials.csv (none if it does not exist). A last line cut short by an
 /// interruption is dropped (its trial runs again); any other bad line is an error. A trial
 /// written twice with the same results counts once (with a warning naming the lines); twice
@@ -227,11 +230,12 @@ pub fn read(path: &Path) -> Result<Vec<TrialRow>, HarnessError> {
     let Some(text) = text else { return Ok(Vec::new()) };
     // Every row is written with its newline and synced: a last line without one was cut
     // short by a kill (it may still parse, with a truncated run_dir), and is dropped.
-    let mut lines: Vec<&str> = text.split('\n').collect();
-    lines.pop();
-    match lines.first() {
+    let complete = &text[..text.rfind('\n').map_or(0, |i| i + 1)];
+    let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(complete.as_bytes());
+    let mut records = reader.records();
+    match records.next() {
         None => return Ok(Vec::new()),
-        Some(h) if *h == HEADER => {}
+        Some(Ok(h)) if h.iter().eq(HEADER) => {}
         Some(_) => {
             return Err(HarnessError::Config(format!(
                 "{}: its header is not the harness's (another tool's file, or an older version)",
@@ -242,13 +246,16 @@ pub fn read(path: &Path) -> Result<Vec<TrialRow>, HarnessError> {
     let mut rows: Vec<TrialRow> = Vec::new();
     // (experiment, cell, trial) → the line and the index of its row.
     let mut seen: std::collections::HashMap<(String, String, usize), (usize, usize)> = Default::default();
-    for (i, line) in lines.iter().enumerate().skip(1) {
-        let r = TrialRow::from_csv(line)
-            .map_err(|why| HarnessError::Config(format!("{} line {}: {why}", path.display(), i + 1)))?;
+    for record in records {
+        let f = record.map_err(|e| HarnessError::Config(format!("{}: {e}", path.display())))?;
+        // The line the record starts on (a quoted field may hold a line break).
+        let line = f.position().map_or(0, |p| p.line() as usize);
+        let r = TrialRow::from_record(&f)
+            .map_err(|why| HarnessError::Config(format!("{} line {line}: {why}", path.display())))?;
         let key = (r.experiment.clone(), r.cell.clone(), r.trial);
         match seen.get(&key) {
             None => {
-                seen.insert(key, (i + 1, rows.len()));
+                seen.insert(key, (line, rows.len()));
                 rows.push(r);
             }
             // Compared as written: NaN costs are equal text.
@@ -257,7 +264,7 @@ pub fn read(path: &Path) -> Result<Vec<TrialRow>, HarnessError> {
                     std::io::stderr(),
                     "warning: {} line {}: trial {} of cell {} repeats line {first}: counted once",
                     path.display(),
-                    i + 1,
+                    line,
                     r.trial,
                     r.cell
                 );
@@ -267,7 +274,7 @@ pub fn read(path: &Path) -> Result<Vec<TrialRow>, HarnessError> {
                     "{} line {}: trial {} of cell {} is also on line {first}, with other results: remove the \
                      wrong one",
                     path.display(),
-                    i + 1,
+                    line,
                     r.trial,
                     r.cell
                 )))
@@ -279,11 +286,8 @@ pub fn read(path: &Path) -> Result<Vec<TrialRow>, HarnessError> {
 
 /// Rewrites the file with exactly `rows` (drops a cut-short last line before appending).
 pub fn rewrite(path: &Path, rows: &[TrialRow]) -> Result<(), HarnessError> {
-    let mut text = format!("{HEADER}\n");
-    for r in rows {
-        text.push_str(&r.to_csv());
-        text.push('\n');
-    }
+    let header = [HEADER.map(String::from).to_vec()];
+    let text = csv_text(&header) + &csv_text(&rows.iter().map(TrialRow::fields).collect::<Vec<_>>());
     std::fs::write(path, text).map_err(|e| HarnessError::Io { path: path.to_path_buf(), source: e })
 }
 
@@ -291,7 +295,7 @@ pub fn rewrite(path: &Path, rows: &[TrialRow]) -> Result<(), HarnessError> {
 pub fn append(path: &Path, row: &TrialRow) -> Result<(), HarnessError> {
     let io = |e| HarnessError::Io { path: path.to_path_buf(), source: e };
     let mut f = std::fs::OpenOptions::new().append(true).create(true).open(path).map_err(io)?;
-    f.write_all(format!("{}\n", row.to_csv()).as_bytes()).map_err(io)?;
+    f.write_all(row.to_csv().as_bytes()).map_err(io)?;
     f.sync_data().map_err(io)
 }
 
@@ -337,7 +341,9 @@ mod tests {
     fn rows_survive_the_file_with_every_digit() {
         let mut r = sample_row("c", "aura", 3, 17.123456789012345, 31.4, true);
         r.first_plan_cost = f64::NAN;
-        let back = TrialRow::from_csv(&r.to_csv()).unwrap();
+        let text = r.to_csv();
+        let record = csv::ReaderBuilder::new().has_headers(false).from_reader(text.as_bytes()).records().next();
+        let back = TrialRow::from_record(&record.unwrap().unwrap()).unwrap();
         assert_eq!(back.cost, r.cost);
         assert!(back.first_plan_cost.is_nan());
         assert_eq!(back.machine, r.machine);

@@ -1,7 +1,7 @@
 //! From trials.csv to summary rows (one per cell, and the vanilla planner's rows of the
 //! cost experiment) and to the paper's claims, each checked on those rows.
 use super::record::TrialRow;
-use crate::stats::{mean, median, median_ci95};
+use aura_stats::{mean, median, median_ci95};
 use serde::Serialize;
 
 /// One reported cell: the machine-readable row of summary.json.

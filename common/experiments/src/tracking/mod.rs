@@ -21,9 +21,9 @@ mod reference;
 mod trial;
 
 use crate::harness::SummaryRow;
-use crate::stats::{mean, std_dev};
 use aura_model::{Scene, System, SystemVisitor};
 use aura_optimise::{AdamSettings, OptimiseError, OptimiserSettings, RecoveryOptimiser, SystemLoss, TerminalLoss};
+use aura_stats::{mean, std_dev};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::path::PathBuf;

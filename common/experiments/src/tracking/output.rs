@@ -1,8 +1,9 @@
 //! The experiment's files: per-step and per-trial CSV, summary JSON and markdown, a plot.
 use super::{TrackingError, TrackingSummary, Trial};
-use crate::stats::mean;
+use crate::csv_text;
 use aura_model::System;
 use aura_plot::{LineChart, Series};
+use aura_stats::mean;
 use std::fmt::Write;
 use std::path::Path;
 
@@ -31,25 +32,37 @@ fn num(v: f64) -> String {
     format!("{v:.9}")
 }
 
-fn cols(prefix: &str, n: usize) -> String {
-    (0..n).map(|i| format!(",{prefix}{i}")).collect()
+fn cols(prefix: &str, n: usize) -> impl Iterator<Item = String> + '_ {
+    (0..n).map(move |i| format!("{prefix}{i}"))
 }
 
-fn vals(v: &[f64]) -> String {
-    v.iter().map(|x| format!(",{}", num(*x))).collect()
+fn vals(v: &[f64]) -> impl Iterator<Item = String> + '_ {
+    v.iter().map(|x| num(*x))
 }
 
 /// One row per (trial, step): both errors, where AURA's control came from, every state and
 /// control. Step k's controls are the ones that led to it.
 fn steps_csv<const NX: usize, const NU: usize>(trials: &[Trial<NX, NU>]) -> String {
-    let mut s = format!(
-        "trial,step,open_loop_error,aura_error,open_loop_error_euclidean,aura_error_euclidean,oracle_error,aura_control{}{}{}{}{}\n",
-        cols("ref_x", NX),
-        cols("open_loop_x", NX),
-        cols("aura_x", NX),
-        cols("nominal_u", NU),
-        cols("aura_u", NU)
-    );
+    let names = [
+        "trial",
+        "step",
+        "open_loop_error",
+        "aura_error",
+        "open_loop_error_euclidean",
+        "aura_error_euclidean",
+        "oracle_error",
+        "aura_control",
+    ];
+    let header: Vec<String> = names
+        .map(String::from)
+        .into_iter()
+        .chain(cols("ref_x", NX))
+        .chain(cols("open_loop_x", NX))
+        .chain(cols("aura_x", NX))
+        .chain(cols("nominal_u", NU))
+        .chain(cols("aura_u", NU))
+        .collect();
+    let mut rows = vec![header];
     for (t, tr) in trials.iter().enumerate() {
         for k in 0..tr.aura.len() {
             let source = match k {
@@ -57,39 +70,43 @@ fn steps_csv<const NX: usize, const NU: usize>(trials: &[Trial<NX, NU>]) -> Stri
                 _ if tr.optimised[k - 1] => "optimised",
                 _ => "nominal",
             };
-            let _ = writeln!(
-                s,
-                "{t},{},{},{},{},{},{},{source}{}{}{}{}{}",
-                k + 1,
+            let row = [
+                t.to_string(),
+                (k + 1).to_string(),
                 num(tr.open_loop_error[k]),
                 num(tr.aura_error[k]),
                 num(tr.open_loop_error_euclidean[k]),
                 num(tr.aura_error_euclidean[k]),
                 num(tr.oracle_error[k]),
-                vals(tr.reference[k + 1].as_slice()),
-                vals(tr.open_loop[k].as_slice()),
-                vals(tr.aura[k].as_slice()),
-                vals(tr.nominal[k].as_slice()),
-                vals(tr.aura_controls[k].as_slice()),
+                source.to_string(),
+            ];
+            rows.push(
+                row.into_iter()
+                    .chain(vals(tr.reference[k + 1].as_slice()))
+                    .chain(vals(tr.open_loop[k].as_slice()))
+                    .chain(vals(tr.aura[k].as_slice()))
+                    .chain(vals(tr.nominal[k].as_slice()))
+                    .chain(vals(tr.aura_controls[k].as_slice()))
+                    .collect(),
             );
         }
     }
-    s
+    csv_text(&rows)
 }
 
 fn trials_csv<const NX: usize, const NU: usize>(trials: &[Trial<NX, NU>]) -> String {
-    let mut s = format!("trial,open_loop_mean_error,aura_mean_error,optimised_choices{}\n", cols("start_x", NX));
+    let names = ["trial", "open_loop_mean_error", "aura_mean_error", "optimised_choices"];
+    let mut rows: Vec<Vec<String>> = vec![names.map(String::from).into_iter().chain(cols("start_x", NX)).collect()];
     for (t, tr) in trials.iter().enumerate() {
-        let _ = writeln!(
-            s,
-            "{t},{},{},{}{}",
+        let row = [
+            t.to_string(),
             num(mean(&tr.open_loop_error)),
             num(mean(&tr.aura_error)),
-            tr.optimised.iter().filter(|o| **o).count(),
-            vals(tr.reference[0].as_slice())
-        );
+            tr.optimised.iter().filter(|o| **o).count().to_string(),
+        ];
+        rows.push(row.into_iter().chain(vals(tr.reference[0].as_slice())).collect());
     }
-    s
+    csv_text(&rows)
 }
 
 fn markdown(s: &TrackingSummary) -> String {

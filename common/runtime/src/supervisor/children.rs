@@ -7,7 +7,7 @@
 //! Logs are capped ([`crate::telemetry::log_cap`]): our own modules rotate their log
 //! themselves; any other program (an external bridge) writes into a pipe that a thread here
 //! copies into its log with the same cap and rotation.
-use super::journal::{processes_row, PROCESSES_HEADER};
+use super::journal::processes_row;
 use crate::telemetry::{rotate_file, Rotation};
 use aura_bus::Module;
 use nix::sys::signal::{kill, Signal};
@@ -147,11 +147,8 @@ impl Supervised {
         self.restart_at = None;
         let path = run_dir.join("processes.csv");
         let mut record = OpenOptions::new().create(true).append(true).open(&path)?;
-        let mut row = String::new();
-        if record.metadata()?.len() == 0 {
-            row.push_str(PROCESSES_HEADER);
-        }
-        row += &processes_row(self.module.name(), self.pid, &self.program, &self.args);
+        let new = record.metadata()?.len() == 0;
+        let row = processes_row(new, self.module.name(), self.pid, &self.program, &self.args);
         record.write_all(row.as_bytes())?;
         tracing::info!(module = self.module.name(), pid = self.pid, program = %self.program.display(), "started");
         Ok(())
@@ -539,7 +536,7 @@ mod tests {
         wait_until("the leftover dies", || live_members(g).is_empty());
         assert_eq!(leaver.kill_leftover_groups(), 0);
         let csv = std::fs::read_to_string(dir.join("processes.csv")).unwrap();
-        assert!(csv.starts_with(PROCESSES_HEADER) && csv.matches("module,").count() == 1, "{csv}");
+        assert!(csv.starts_with("module,pid,program,args\n") && csv.matches("module,").count() == 1, "{csv}");
         assert!(csv.contains(",sh,-c 'sleep 30 & exit 0'\n"), "{csv}");
         let _ = std::fs::remove_dir_all(&dir);
     }

@@ -2,11 +2,10 @@
 //! trajectory.csv and every report to cycles.csv the moment the supervisor takes it off the
 //! bus (one `write` per batch, no user-space buffer), so a supervisor killed outright loses
 //! at most what it had not yet taken. Also the readers of those files (for the summary at
-//! the end, and for `aura trace --rebuild` of a run whose supervisor died) and the CSV
-//! quoting of processes.csv.
-use super::outputs::{cycles_row, trajectory_header, trajectory_row, CYCLES_HEADER};
+//! the end, and for `aura trace --rebuild` of a run whose supervisor died) and of
+//! processes.csv. Every file is written and read with the `csv` crate.
+use super::outputs::{csv_text, csv_writer, trajectory_header, write_cycles_row, write_trajectory_row, CYCLES_HEADER};
 use aura_bus::*;
-use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
 use std::io::Write;
@@ -27,7 +26,8 @@ pub struct Journal {
     last_cycle: Option<u64>,
     in_order: bool,
     rows: u64,
-    buf: String,
+    /// The batch being written.
+    buf: Vec<u8>,
 }
 
 fn create(path: &Path) -> std::io::Result<File> {
@@ -39,9 +39,10 @@ impl Journal {
     /// `dir`; `t0_ns` is the supervisor's start (cycles.csv times are relative to it).
     pub fn create(dir: &Path, nx: usize, nu: usize, t0_ns: u64) -> std::io::Result<Journal> {
         let mut trajectory = create(&dir.join(TRAJECTORY))?;
-        trajectory.write_all(trajectory_header(nx, nu).as_bytes())?;
+        trajectory.write_all(csv_text_of(trajectory_header(nx, nu)).as_bytes())?;
         let mut cycles = create(&dir.join(CYCLES))?;
-        cycles.write_all(CYCLES_HEADER.as_bytes())?;
+        cycles.write_all(csv_text_of(CYCLES_HEADER).as_bytes())?;
+        let buf = Vec::new();
         Ok(Journal {
             dir: dir.to_path_buf(),
             trajectory,
@@ -50,7 +51,7 @@ impl Journal {
             last_cycle: None,
             in_order: true,
             rows: 0,
-            buf: String::new(),
+            buf,
         })
     }
 
@@ -60,6 +61,7 @@ impl Journal {
             return Ok(());
         }
         self.buf.clear();
+        let mut w = csv_writer(&mut self.buf);
         for r in records {
             let k = r.header.cycle;
             if self.last_cycle.is_some_and(|last| k <= last) {
@@ -67,9 +69,11 @@ impl Journal {
             }
             self.last_cycle = Some(self.last_cycle.map_or(k, |l| l.max(k)));
             self.rows += 1;
-            self.buf.push_str(&trajectory_row(k, r));
+            write_trajectory_row(&mut w, k, r)?;
         }
-        self.trajectory.write_all(self.buf.as_bytes())
+        w.flush()?;
+        drop(w);
+        self.trajectory.write_all(&self.buf)
     }
 
     /// Appends reports to cycles.csv (arrival order), in one write.
@@ -78,10 +82,13 @@ impl Journal {
             return Ok(());
         }
         self.buf.clear();
+        let mut w = csv_writer(&mut self.buf);
         for r in reports {
-            self.buf.push_str(&cycles_row(r, self.t0_ns));
+            write_cycles_row(&mut w, r, self.t0_ns)?;
         }
-        self.cycles.write_all(self.buf.as_bytes())
+        w.flush()?;
+        drop(w);
+        self.cycles.write_all(&self.buf)
     }
 
     /// The run directory the records are in.
@@ -112,6 +119,13 @@ impl Journal {
     }
 }
 
+/// One record as CSV text, with its newline.
+fn csv_text_of<I: IntoIterator<Item = T>, T: AsRef<[u8]>>(record: I) -> String {
+    let mut w = csv_writer(Vec::new());
+    w.write_record(record).expect("in memory");
+    csv_text(w)
+}
+
 /// A record file's text, read only from a regular file of at most 1 GiB (a FIFO or a
 /// device put in its place is refused, never waited on or read without end).
 fn read_record_file(path: &Path) -> std::io::Result<String> {
@@ -134,36 +148,63 @@ pub fn replace_file(path: &Path, text: &str) -> std::io::Result<()> {
     done
 }
 
-/// The complete lines of `text` (a last line without its newline was cut short by a kill).
-fn complete_lines(text: &str) -> impl Iterator<Item = &str> {
-    let end = text.rfind('\n').map(|i| i + 1).unwrap_or(0);
-    text[..end].lines()
+/// A reader of a record file's complete records; the first record is the header. Rows of
+/// another width than the header are read, for the caller to judge.
+pub fn csv_reader(text: &str) -> csv::Reader<&[u8]> {
+    csv::ReaderBuilder::new().flexible(true).from_reader(complete_records(text).as_bytes())
+}
+
+/// `text` up to the end of its last complete record: one that ends with its newline outside
+/// quotes (a kill may cut the last record short anywhere, inside a quoted field too).
+fn complete_records(text: &str) -> &str {
+    let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(text.as_bytes());
+    let (mut record, mut start, mut end) = (csv::ByteRecord::new(), 0, 0);
+    while reader.read_byte_record(&mut record).unwrap_or(false) {
+        let next = reader.position().byte() as usize;
+        let span = &text.as_bytes()[start..next];
+        // A quote inside a field is doubled: a record closed outside quotes has an even count.
+        if span.ends_with(b"\n") && span.iter().filter(|&&b| b == b'"').count() % 2 == 0 {
+            end = next;
+        }
+        start = next;
+    }
+    &text[..end]
+}
+
+/// The header and the rows of a record file's text; `None` when it has no complete line.
+fn header_and_rows(text: &str) -> Option<(csv::StringRecord, Vec<csv::StringRecord>)> {
+    let mut r = csv_reader(text);
+    let header = r.headers().ok().filter(|h| !h.is_empty())?.clone();
+    Some((header, r.records().filter_map(Result::ok).collect()))
+}
+
+/// `header` and `rows` as CSV text.
+fn csv_of<'a>(header: &'a csv::StringRecord, rows: impl IntoIterator<Item = &'a csv::StringRecord>) -> String {
+    let mut w = csv_writer(Vec::new());
+    for r in std::iter::once(header).chain(rows) {
+        w.write_record(r).expect("in memory");
+    }
+    csv_text(w)
 }
 
 /// trajectory.csv text in cycle order, one row per cycle (the last one written wins).
 pub fn sort_trajectory(text: &str) -> String {
-    let mut lines = complete_lines(text);
-    let Some(header) = lines.next() else { return String::new() };
-    let mut rows: BTreeMap<u64, &str> = BTreeMap::new();
-    for l in lines {
-        if let Some(k) = l.split(',').next().and_then(|k| k.parse().ok()) {
-            rows.insert(k, l);
+    let Some((header, rows)) = header_and_rows(text) else { return String::new() };
+    let mut by_cycle: BTreeMap<u64, csv::StringRecord> = BTreeMap::new();
+    for r in rows {
+        if let Some(k) = r.get(0).and_then(|k| k.parse().ok()) {
+            by_cycle.insert(k, r);
         }
     }
-    let mut out = format!("{header}\n");
-    for l in rows.values() {
-        out.push_str(l);
-        out.push('\n');
-    }
-    out
+    csv_of(&header, by_cycle.values())
 }
 
 /// The sort key of a cycles.csv row: cycle, sending module, span kind, start (the order
 /// the supervisor wrote at exit before records went to disk as they came).
 type CyclesKey = (u64, u32, u32, f64);
 
-fn cycles_key(line: &str) -> CyclesKey {
-    let mut f = line.split(',');
+fn cycles_key(row: &csv::StringRecord) -> CyclesKey {
+    let mut f = row.iter();
     let cycle = f.next().and_then(|c| c.parse().ok()).unwrap_or(u64::MAX);
     let module = f.next().unwrap_or("");
     let module = (0..16).find(|&m| Module::from_u32(m).is_some_and(|x| x.name() == module)).unwrap_or(u32::MAX);
@@ -175,16 +216,10 @@ fn cycles_key(line: &str) -> CyclesKey {
 
 /// cycles.csv text sorted by cycle, module, span and start; a cut-short last line dropped.
 pub fn sort_cycles(text: &str) -> String {
-    let mut lines = complete_lines(text);
-    let Some(header) = lines.next() else { return String::new() };
-    let mut rows: Vec<(CyclesKey, &str)> = lines.map(|l| (cycles_key(l), l)).collect();
+    let Some((header, rows)) = header_and_rows(text) else { return String::new() };
+    let mut rows: Vec<(CyclesKey, csv::StringRecord)> = rows.into_iter().map(|r| (cycles_key(&r), r)).collect();
     rows.sort_by(|a, b| (a.0 .0, a.0 .1, a.0 .2).cmp(&(b.0 .0, b.0 .1, b.0 .2)).then(a.0 .3.total_cmp(&b.0 .3)));
-    let mut out = format!("{header}\n");
-    for (_, l) in rows {
-        out.push_str(l);
-        out.push('\n');
-    }
-    out
+    csv_of(&header, rows.iter().map(|r| &r.1))
 }
 
 /// One row of trajectory.csv read back.
@@ -249,8 +284,8 @@ impl OnDisk {
         let trajectory = read_record_file(&dir.join(TRAJECTORY))?;
         let mut out = OnDisk::default();
         let mut rows: BTreeMap<u64, TrajectoryRow> = BTreeMap::new();
-        for line in complete_lines(&trajectory).skip(1) {
-            match parse_trajectory_row(line) {
+        for row in csv_reader(&trajectory).records() {
+            match row.ok().as_ref().and_then(parse_trajectory_row) {
                 Some(r) => {
                     rows.insert(r.cycle, r);
                 }
@@ -259,16 +294,15 @@ impl OnDisk {
         }
         out.rows = rows.into_values().collect();
         if let Ok(cycles) = read_record_file(&dir.join(CYCLES)) {
-            let mut lines = complete_lines(&cycles);
-            let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-            let col = |n: &str| header.iter().position(|h| *h == n);
+            let mut reader = csv_reader(&cycles);
+            let header = reader.headers().cloned().unwrap_or_default();
+            let col = |n: &str| header.iter().position(|h| h == n);
             if let (Some(flags), Some(end), Some(module), Some(what), Some(took)) =
                 (col("flags"), col("end_s"), col("module"), col("what"), col("duration_us"))
             {
-                for l in lines {
-                    let f: Vec<&str> = l.split(',').collect();
-                    if f.get(module) == Some(&"executor") && f.get(what) == Some(&"answer") {
-                        let cycle = f.first().and_then(|x| x.parse::<u64>().ok());
+                for f in reader.records().filter_map(Result::ok) {
+                    if f.get(module) == Some("executor") && f.get(what) == Some("answer") {
+                        let cycle = f.get(0).and_then(|x| x.parse::<u64>().ok());
                         let us = f.get(took).and_then(|x| x.parse::<f64>().ok()).filter(|x| x.is_finite());
                         let bits = f.get(flags).and_then(|x| x.parse::<u32>().ok());
                         if let (Some(cycle), Some(us), Some(bits)) = (cycle, us, bits) {
@@ -277,7 +311,7 @@ impl OnDisk {
                     }
                     // Only the executor's work rows flag holds (a refusal row's flags are the
                     // refused message's claimed sender).
-                    let hold_row = f.get(module) == Some(&"executor") && f.get(what) == Some(&"work");
+                    let hold_row = f.get(module) == Some("executor") && f.get(what) == Some("work");
                     if let Some(v) = f.get(flags).and_then(|x| x.parse::<u32>().ok()).filter(|_| hold_row) {
                         if v & FLAG_SAFE_HOLD != 0 {
                             out.safe_holds += 1;
@@ -298,8 +332,8 @@ impl OnDisk {
     }
 }
 
-fn parse_trajectory_row(line: &str) -> Option<TrajectoryRow> {
-    let mut f = line.split(',');
+fn parse_trajectory_row(row: &csv::StringRecord) -> Option<TrajectoryRow> {
+    let mut f = row.iter();
     let cycle = f.next()?.parse().ok()?;
     let plan = f.next()?.parse().ok()?;
     let source = f.next()?.parse().ok()?;
@@ -308,67 +342,54 @@ fn parse_trajectory_row(line: &str) -> Option<TrajectoryRow> {
     Some(TrajectoryRow { cycle, plan, source, fallbacks, values })
 }
 
-/// One CSV field: quoted (with `"` doubled) when it holds a comma, a quote, a line break or
-/// leading/trailing space; as is otherwise.
-pub fn csv_field(s: &str) -> Cow<'_, str> {
-    let needs = s.contains([',', '"', '\n', '\r']) || s.starts_with(' ') || s.ends_with(' ');
-    if needs {
-        Cow::Owned(format!("\"{}\"", s.replace('"', "\"\"")))
-    } else {
-        Cow::Borrowed(s)
+/// The columns of processes.csv.
+pub const PROCESSES_HEADER: [&str; 4] = ["module", "pid", "program", "args"];
+
+/// One processes.csv record (`header` first when the file is new): the argument list is one
+/// field, the arguments as a POSIX shell reads them back (the `shlex` crate's quoting), so
+/// a row can be pasted into a shell.
+pub fn processes_row(header: bool, module: &str, pid: u32, program: &Path, args: &[String]) -> String {
+    let argv = shlex::try_join(args.iter().map(String::as_str)).unwrap_or_else(|_| {
+        // A NUL byte cannot be an argument of a started process: never seen in practice.
+        args.join(" ")
+    });
+    let mut w = csv_writer(Vec::new());
+    if header {
+        w.write_record(PROCESSES_HEADER).expect("in memory");
+    }
+    w.write_record([module.to_string(), pid.to_string(), program.to_string_lossy().into_owned(), argv])
+        .expect("in memory");
+    csv_text(w)
+}
+
+/// One process the supervisor started, as processes.csv has it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Process {
+    pub module: String,
+    pub pid: u32,
+    pub program: String,
+    /// The argument list as shell words ([`Process::argv`] splits it).
+    pub args: String,
+}
+
+impl Process {
+    /// The arguments one by one (none when the field is not shell words).
+    pub fn argv(&self) -> Vec<String> {
+        shlex::split(&self.args).unwrap_or_default()
     }
 }
 
-/// The records of CSV text as [`csv_field`] writes them (a quoted field may hold commas,
-/// quotes and line breaks).
-pub fn csv_records(text: &str) -> Vec<Vec<String>> {
-    let (mut out, mut record, mut field) = (Vec::new(), Vec::new(), String::new());
-    let (mut quoted, mut chars) = (false, text.chars().peekable());
-    while let Some(c) = chars.next() {
-        match (quoted, c) {
-            (true, '"') if chars.peek() == Some(&'"') => {
-                chars.next();
-                field.push('"');
-            }
-            (true, '"') => quoted = false,
-            (true, c) => field.push(c),
-            (false, '"') if field.is_empty() => quoted = true,
-            (false, ',') => record.push(std::mem::take(&mut field)),
-            (false, '\n') => {
-                record.push(std::mem::take(&mut field));
-                out.push(std::mem::take(&mut record));
-            }
-            (false, '\r') => {}
-            (false, c) => field.push(c),
-        }
-    }
-    if !field.is_empty() || !record.is_empty() {
-        record.push(field);
-        out.push(record);
-    }
-    out
-}
-
-/// One word of a command line as a POSIX shell reads it back: as is when it holds only
-/// safe characters, single-quoted otherwise (`'` written `'\''`).
-pub fn shell_word(s: &str) -> Cow<'_, str> {
-    let safe = !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || "-_./=:+@%,".contains(c));
-    if safe {
-        Cow::Borrowed(s)
-    } else {
-        Cow::Owned(format!("'{}'", s.replace('\'', "'\\''")))
-    }
-}
-
-/// The header line of processes.csv.
-pub const PROCESSES_HEADER: &str = "module,pid,program,args\n";
-
-/// One processes.csv row: the program path and the argument list (shell words joined by
-/// spaces) are CSV fields, quoted where needed.
-pub fn processes_row(module: &str, pid: u32, program: &Path, args: &[String]) -> String {
-    let program = program.to_string_lossy();
-    let argv = args.iter().map(|a| shell_word(a).into_owned()).collect::<Vec<_>>().join(" ");
-    format!("{},{pid},{},{}\n", csv_field(module), csv_field(&program), csv_field(&argv))
+/// The processes of processes.csv text, in the order they were started (a row cut short
+/// or not of this shape is skipped).
+pub fn read_processes(text: &str) -> Vec<Process> {
+    csv_reader(text)
+        .records()
+        .filter_map(|r| {
+            let r = r.ok()?;
+            let [module, pid, program, args] = [0, 1, 2, 3].map(|i| r.get(i).unwrap_or_default().to_string());
+            Some(Process { module, pid: pid.parse().ok()?, program, args }).filter(|_| r.len() == 4)
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -433,8 +454,8 @@ mod tests {
         let text = std::fs::read_to_string(dir.join(TRAJECTORY)).unwrap();
         assert_eq!(cycles_of(&text), [1, 2]);
         let cycles = std::fs::read_to_string(dir.join(CYCLES)).unwrap();
-        let first: Vec<&str> = cycles.lines().map(|l| l.split(',').next().unwrap()).collect();
-        assert_eq!(first, ["cycle", "0", "1"]);
+        assert!(cycles.starts_with("cycle,module,"), "{cycles}");
+        assert_eq!(cycles_of(&cycles), [0, 1]);
         // A torn last line, as a kill in the middle of a write would leave.
         let mut f = OpenOptions::new().append(true).open(dir.join(TRAJECTORY)).unwrap();
         f.write_all(b"3,0,1,0,1.5,2").unwrap();
@@ -444,27 +465,27 @@ mod tests {
     }
 
     fn cycles_of(text: &str) -> Vec<u64> {
-        text.lines().skip(1).map(|l| l.split(',').next().unwrap().parse().unwrap()).collect()
+        csv_reader(text).records().map(|r| r.unwrap()[0].parse().unwrap()).collect()
     }
 
     #[test]
-    fn processes_rows_quote_what_would_split_a_field() {
-        let row = processes_row(
-            "bridge",
-            42,
-            Path::new("/tmp/my, \"odd\" dir/br"),
-            &["--run-dir".into(), "/a b/c".into(), "it's".into(), "".into(), "x\ny".into()],
-        );
-        assert_eq!(row, "bridge,42,\"/tmp/my, \"\"odd\"\" dir/br\",\"--run-dir '/a b/c' 'it'\\''s' '' 'x\ny'\"\n");
+    fn processes_rows_quote_what_would_split_a_field_and_read_back() {
+        let args: Vec<String> = ["--run-dir", "/a b/c", "it's", "", "x\ny", " lead"].map(String::from).into();
+        let row = processes_row(true, "bridge", 42, Path::new("/tmp/my, \"odd\" dir/br"), &args);
+        assert!(row.starts_with("module,pid,program,args\nbridge,42,\"/tmp/my, \"\"odd\"\" dir/br\","), "{row}");
         assert_eq!(
-            processes_row("executor", 7, Path::new("/bin/x"), &["--run-id".into(), "9".into()]),
+            processes_row(false, "executor", 7, Path::new("/bin/x"), &["--run-id".into(), "9".into()]),
             "executor,7,/bin/x,--run-id 9\n"
         );
-        assert_eq!(csv_field("plain"), "plain");
-        let rows = csv_records(&format!("{PROCESSES_HEADER}{row}"));
-        assert_eq!(rows.len(), 2);
-        assert_eq!(rows[1][2], "/tmp/my, \"odd\" dir/br");
-        assert!(rows[1][3].ends_with("'x\ny'"));
-        assert_eq!(csv_field(" lead"), "\" lead\"");
+        let rows = read_processes(&row);
+        assert_eq!(rows.len(), 1);
+        assert_eq!((rows[0].module.as_str(), rows[0].pid), ("bridge", 42));
+        assert_eq!(rows[0].program, "/tmp/my, \"odd\" dir/br");
+        assert_eq!(rows[0].argv(), args);
+        // A row cut short by a kill is not read, also where the cut follows a line break in
+        // a quoted field.
+        assert_eq!(read_processes(&row[..row.len() - 1]), []);
+        let inside = row.find("'x\n").unwrap() + 3;
+        assert_eq!(read_processes(&row[..inside]), []);
     }
 }

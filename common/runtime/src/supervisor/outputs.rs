@@ -7,7 +7,6 @@ use aura_bus::*;
 use aura_model::{Scene, State, System, SystemVisitor};
 use aura_planning::picture::Picture;
 use std::collections::BTreeMap;
-use std::fmt::Write as _;
 use std::path::Path;
 
 /// How a run ended, as the supervisor's exit code tells it.
@@ -79,64 +78,95 @@ fn num(x: f64) -> String {
     format!("{x:?}")
 }
 
-/// The header line of trajectory.csv for `nx` states and `nu` controls.
-pub fn trajectory_header(nx: usize, nu: usize) -> String {
-    let mut s = String::from("cycle,plan,source,fallbacks");
-    for (p, n) in [("x", nx), ("nominal", nx), ("u", nu)] {
-        for i in 0..n {
-            let _ = write!(s, ",{p}{i}");
-        }
-    }
-    s.push('\n');
-    s
+/// The writer of every record file (the `csv` crate's defaults: a field is quoted only
+/// where a comma, a quote or a line break needs it; `\n` ends a record), taking records of
+/// any width (one writer serves both files' headers and rows).
+pub fn csv_writer<W: std::io::Write>(to: W) -> csv::Writer<W> {
+    csv::WriterBuilder::new().flexible(true).from_writer(to)
 }
 
-/// One trajectory.csv row (with its newline).
-pub fn trajectory_row(k: u64, r: &CycleRecord) -> String {
-    let mut s = format!("{k},{},{},{}", r.plan, r.source, r.fallbacks);
+/// The text an in-memory [`csv_writer`] holds.
+pub fn csv_text(w: csv::Writer<Vec<u8>>) -> String {
+    let bytes = w.into_inner().expect("a Vec takes every byte");
+    String::from_utf8(bytes).expect("CSV of UTF-8 fields")
+}
+
+/// The columns of trajectory.csv for `nx` states and `nu` controls.
+pub fn trajectory_header(nx: usize, nu: usize) -> Vec<String> {
+    let mut h: Vec<String> = ["cycle", "plan", "source", "fallbacks"].map(String::from).into();
+    for (p, n) in [("x", nx), ("nominal", nx), ("u", nu)] {
+        h.extend((0..n).map(|i| format!("{p}{i}")));
+    }
+    h
+}
+
+/// Writes one trajectory.csv row.
+pub fn write_trajectory_row<W: std::io::Write>(w: &mut csv::Writer<W>, k: u64, r: &CycleRecord) -> csv::Result<()> {
+    for f in [k, u64::from(r.plan), u64::from(r.source), u64::from(r.fallbacks)] {
+        w.write_field(f.to_string())?;
+    }
     for v in [&r.observed, &r.nominal, &r.control] {
         for x in v.as_slice() {
-            let _ = write!(s, ",{}", num(*x));
+            w.write_field(num(*x))?;
         }
     }
-    s.push('\n');
-    s
+    w.write_record(None::<&[u8]>)
 }
 
 /// trajectory.csv: one row per cycle (observed state, nominal state, control, plan id).
 pub fn trajectory_csv(records: &BTreeMap<u64, CycleRecord>, nx: usize, nu: usize) -> String {
-    let mut s = trajectory_header(nx, nu);
+    let mut w = csv_writer(Vec::new());
+    w.write_record(trajectory_header(nx, nu)).expect("in memory");
     for (k, r) in records {
-        s.push_str(&trajectory_row(*k, r));
+        write_trajectory_row(&mut w, *k, r).expect("in memory");
     }
-    s
+    csv_text(w)
 }
 
-/// The header line of cycles.csv.
-pub const CYCLES_HEADER: &str =
-    "cycle,module,what,start_s,end_s,duration_us,budget,unit,done,flags,replan,reroot_ns,search_ns,tree_nodes\n";
+/// The columns of cycles.csv.
+pub const CYCLES_HEADER: [&str; 14] = [
+    "cycle",
+    "module",
+    "what",
+    "start_s",
+    "end_s",
+    "duration_us",
+    "budget",
+    "unit",
+    "done",
+    "flags",
+    "replan",
+    "reroot_ns",
+    "search_ns",
+    "tree_nodes",
+];
 
-/// One cycles.csv row (with its newline); times relative to `t0_ns`.
-pub fn cycles_row(r: &Report, t0_ns: u64) -> String {
+/// Writes one cycles.csv row; times relative to `t0_ns`.
+pub fn write_cycles_row<W: std::io::Write>(w: &mut csv::Writer<W>, r: &Report, t0_ns: u64) -> csv::Result<()> {
     let module = Module::from_u32(r.header.sender).map(|m| m.name()).unwrap_or("unknown");
     let rel = |t: u64| (t as f64 - t0_ns as f64) * 1e-9;
     // Empty for every span but a replanner's work: a 0 there would read as measured.
     let split = match r.replan {
-        REPLAN_NONE => ",,,".to_string(),
-        k => format!("{},{},{},{}", replan_name(k), r.reroot_ns, r.search_ns, r.tree_nodes),
+        REPLAN_NONE => [String::new(), String::new(), String::new(), String::new()],
+        k => [replan_name(k).to_string(), r.reroot_ns.to_string(), r.search_ns.to_string(), r.tree_nodes.to_string()],
     };
-    format!(
-        "{},{module},{},{:.9},{:.9},{:.3},{},{},{},{},{split}\n",
-        r.header.cycle,
-        what_name(r.what),
-        rel(r.start_ns),
-        rel(r.end_ns),
-        r.end_ns.saturating_sub(r.start_ns) as f64 * 1e-3,
-        r.budget,
-        if r.unit == UNIT_ITERATIONS { "iterations" } else { "ns" },
-        r.done,
-        r.flags
-    )
+    let [kind, reroot, search, nodes] = split;
+    w.write_record([
+        r.header.cycle.to_string(),
+        module.to_string(),
+        what_name(r.what).to_string(),
+        format!("{:.9}", rel(r.start_ns)),
+        format!("{:.9}", rel(r.end_ns)),
+        format!("{:.3}", r.end_ns.saturating_sub(r.start_ns) as f64 * 1e-3),
+        r.budget.to_string(),
+        if r.unit == UNIT_ITERATIONS { "iterations" } else { "ns" }.to_string(),
+        r.done.to_string(),
+        r.flags.to_string(),
+        kind,
+        reroot,
+        search,
+        nodes,
+    ])
 }
 
 /// cycles.csv: per cycle and module, each work span, decision and bus hop; a replanner's
@@ -144,11 +174,12 @@ pub fn cycles_row(r: &Report, t0_ns: u64) -> String {
 pub fn cycles_csv(reports: &[Report], t0_ns: u64) -> String {
     let mut rows: Vec<&Report> = reports.iter().collect();
     rows.sort_by_key(|r| (r.header.cycle, r.header.sender, r.what, r.start_ns));
-    let mut s = String::from(CYCLES_HEADER);
+    let mut w = csv_writer(Vec::new());
+    w.write_record(CYCLES_HEADER).expect("in memory");
     for r in rows {
-        s.push_str(&cycles_row(r, t0_ns));
+        write_cycles_row(&mut w, r, t0_ns).expect("in memory");
     }
-    s
+    csv_text(w)
 }
 
 /// The state and control dimensions of a scene's system.
@@ -530,6 +561,6 @@ mod tests {
         assert!(lines[0].ends_with(",flags,replan,reroot_ns,search_ns,tree_nodes"), "{}", lines[0]);
         assert!(lines[1].ends_with(",300,0,reroot,1500,2000000,4321"), "{}", lines[1]);
         assert!(lines[2].contains("hop:target") && lines[2].ends_with(",0,,,,"), "{}", lines[2]);
-        assert!(lines.iter().all(|l| l.split(',').count() == 14));
+        assert!(super::super::journal::csv_reader(&csv).records().all(|r| r.unwrap().len() == 14));
     }
 }

@@ -29,11 +29,9 @@ pub struct Rebuilt {
 fn restarts(dir: &Path) -> BTreeMap<String, u32> {
     let text = open::read_text(&dir.join("processes.csv"), open::MAX_RECORD_BYTES).unwrap_or_default();
     let mut starts: BTreeMap<String, u32> = BTreeMap::new();
-    for record in journal::csv_records(&text).into_iter().skip(1) {
-        let known = |m: &str| (0..16).any(|i| Module::from_u32(i).is_some_and(|x| x.name() == m));
-        if let Some(m) = record.first().filter(|m| known(m)) {
-            *starts.entry(m.clone()).or_default() += 1;
-        }
+    let known = |m: &str| (0..16).any(|i| Module::from_u32(i).is_some_and(|x| x.name() == m));
+    for p in journal::read_processes(&text).into_iter().filter(|p| known(&p.module)) {
+        *starts.entry(p.module).or_default() += 1;
     }
     starts.into_iter().map(|(m, n)| (m, n.saturating_sub(1))).collect()
 }

@@ -1,8 +1,9 @@
 //! The replanner's cycles in `aura trace`: re-root time, search time and the search's
 //! iteration rate, per way the tree was obtained (re-root cycles apart from restart and
 //! offline plans), to set against `aura plan`'s rate on the same scene.
-use super::{parse, quantile, Csv};
+use super::{parse, Csv};
 use anyhow::{bail, Result};
+use aura_stats::{quantile, sorted};
 use std::collections::BTreeMap;
 
 /// The groups in print order; cycle 0 (offline plan and its retries) is its own.
@@ -31,15 +32,15 @@ pub fn splits(csv: &str) -> Result<BTreeMap<&'static str, Vec<Split>>> {
     let (c, m, w, d) = (csv.col("cycle")?, csv.col("module")?, csv.col("what")?, csv.col("done")?);
     let (r, s) = (csv.col("reroot_ns")?, csv.col("search_ns")?);
     for (i, f) in csv.rows.iter().enumerate() {
-        if f[m] != "replanner" || f[w] != "work" || f[kind].is_empty() {
+        if &f[m] != "replanner" || &f[w] != "work" || f[kind].is_empty() {
             continue;
         }
-        let group = if f[c] == "0" { Some("offline") } else { ORDER.into_iter().find(|g| *g == f[kind]) };
-        let Some(group) = group else { bail!("cycles.csv line {}: replan `{}`", i + 2, f[kind]) };
+        let group = if &f[c] == "0" { Some("offline") } else { ORDER.into_iter().find(|g| *g == &f[kind]) };
+        let Some(group) = group else { bail!("cycles.csv line {}: replan `{}`", i + 2, &f[kind]) };
         out.entry(group).or_default().push(Split {
-            iterations: parse(i, "done", f[d])?,
-            reroot_us: parse::<f64>(i, "reroot_ns", f[r])? * 1e-3,
-            search_us: parse::<f64>(i, "search_ns", f[s])? * 1e-3,
+            iterations: parse(i, "done", &f[d])?,
+            reroot_us: parse::<f64>(i, "reroot_ns", &f[r])? * 1e-3,
+            search_us: parse::<f64>(i, "search_ns", &f[s])? * 1e-3,
         });
     }
     Ok(out)
@@ -47,11 +48,10 @@ pub fn splits(csv: &str) -> Result<BTreeMap<&'static str, Vec<Split>>> {
 
 /// p50 and the given tail of `f` over `v` to `digits` decimals, "-" when there is nothing to rank.
 fn pair(v: &[Split], f: impl Fn(&Split) -> Option<f64>, tail: f64, digits: usize) -> (String, String) {
-    let mut x: Vec<f64> = v.iter().filter_map(f).collect();
+    let x = sorted(&v.iter().filter_map(f).collect::<Vec<f64>>());
     if x.is_empty() {
         return ("-".into(), "-".into());
     }
-    x.sort_by(f64::total_cmp);
     (format!("{:.digits$}", quantile(&x, 0.5)), format!("{:.digits$}", quantile(&x, tail)))
 }
 

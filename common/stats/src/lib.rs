@@ -1,4 +1,8 @@
-//! Small statistics helpers.
+//! The statistics every AURA crate uses, in one place and without dependencies (so the
+//! runtime, the bus examples and the tests can use it as well as the experiments): mean and
+//! sample spread, the median with failed trials ranked last, nearest-rank quantiles, and the
+//! distribution-free 95% interval of the median. NaN is never a value: it is dropped before
+//! ranking; +∞ (a failure) ranks last and counts.
 
 /// The arithmetic mean (NaN for no values).
 pub fn mean(v: &[f64]) -> f64 {
@@ -54,8 +58,29 @@ fn binomial_half_cdf(n: usize, k: usize) -> f64 {
     sum
 }
 
+/// The median over runs where a run without a value (`None`, e.g. unsolved) counts as +∞,
+/// as OMPL's benchmark tools do; `None` when there are no runs or at least half lack one.
+pub fn median_with_failures(values: &[Option<f64>]) -> Option<f64> {
+    let v: Vec<f64> = values.iter().map(|x| x.unwrap_or(f64::INFINITY)).collect();
+    median(&v).filter(|m| m.is_finite())
+}
+
+/// The `q`-quantile (0..=1) of values sorted ascending, by nearest rank: the smallest value
+/// with at least a fraction `q` of the values at or below it (`q` = 0 gives the minimum).
+/// Panics on no values.
+pub fn quantile(sorted: &[f64], q: f64) -> f64 {
+    let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
+    sorted[rank - 1]
+}
+
+/// The `q`-quantile ([`quantile`]) of unsorted values; `None` when there are none.
+pub fn quantile_of(values: &[f64], q: f64) -> Option<f64> {
+    let s = sorted(values);
+    (!s.is_empty()).then(|| quantile(&s, q))
+}
+
 /// The values without NaN, ascending (+∞ last).
-fn sorted(v: &[f64]) -> Vec<f64> {
+pub fn sorted(v: &[f64]) -> Vec<f64> {
     let mut s: Vec<f64> = v.iter().copied().filter(|x| !x.is_nan()).collect();
     s.sort_by(f64::total_cmp);
     s
@@ -89,6 +114,27 @@ mod tests {
         assert_eq!(median_ci95(&failing), Some((2.0, 8.0)));
         failing[7] = f64::INFINITY;
         assert_eq!(median_ci95(&failing).map(|c| c.1), Some(f64::INFINITY));
+    }
+
+    #[test]
+    fn quantiles_are_nearest_rank() {
+        let v: Vec<f64> = (1..=100).map(f64::from).collect();
+        assert_eq!(quantile(&v, 0.5), 50.0);
+        assert_eq!(quantile(&v, 0.95), 95.0);
+        assert_eq!(quantile(&v, 0.99), 99.0);
+        assert_eq!(quantile(&v, 0.0), 1.0);
+        assert_eq!(quantile(&v, 1.0), 100.0);
+        assert_eq!(quantile(&[3.0], 0.5), 3.0);
+        assert_eq!(quantile_of(&[3.0, f64::NAN, 1.0, 2.0], 0.5), Some(2.0));
+        assert_eq!(quantile_of(&[], 0.5), None);
+    }
+
+    #[test]
+    fn a_missing_value_counts_as_a_failure() {
+        assert_eq!(median_with_failures(&[Some(1.0), None, Some(3.0)]), Some(3.0));
+        assert_eq!(median_with_failures(&[Some(1.0), None]), None);
+        assert_eq!(median_with_failures(&[Some(1.0), Some(2.0)]), Some(1.5));
+        assert_eq!(median_with_failures(&[]), None);
     }
 
     #[test]
