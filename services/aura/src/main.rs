@@ -13,6 +13,7 @@ mod bench_pushing;
 mod bench_replan;
 mod bench_tree_sizes;
 mod bridge_check;
+mod csv_file;
 mod experiment;
 mod experiment_harness;
 mod flags;
