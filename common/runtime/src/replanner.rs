@@ -45,9 +45,17 @@ pub fn run_cancellable<const NX: usize, const NU: usize, S: System<NX, NU>>(
             return progress;
         }
         let slice_end = now + SLICE;
+        // An iteration budget (lockstep) is sliced by count alone, and no slice outgrows the
+        // node cap by more than an iteration: where the search stops must not depend on the
+        // machine's speed.
+        let room = max_nodes.saturating_sub(planner.tree().len()) as u64;
         let slice = Budget {
-            iterations: Some(left.unwrap_or(SLICE_ITERATIONS).min(SLICE_ITERATIONS)),
-            deadline: Some(budget.deadline.map_or(slice_end, |d| d.min(slice_end))),
+            iterations: Some(left.unwrap_or(SLICE_ITERATIONS).min(SLICE_ITERATIONS).min(room.max(1))),
+            deadline: match (budget.iterations, budget.deadline) {
+                (_, Some(d)) => Some(d.min(slice_end)),
+                (Some(_), None) => None,
+                (None, None) => Some(slice_end),
+            },
         };
         progress = match (progress, planner.run(slice)) {
             (Progress::Improved, _) | (_, Progress::Improved) => Progress::Improved,
