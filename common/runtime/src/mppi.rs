@@ -203,7 +203,6 @@ impl service::SystemBody for Job {
             Ok(Ok(Cycle { k, start_ns, due_ns, control: step.control, expected, obs: None }))
         };
 
-        let mut held_since: Option<u64> = None;
         ctx.serve(&[observations.listener(), health.listener(), link.listener()], || {
             let resend_by = link.pump(ctx)?;
             while let Some(h) = health.receive()? {
@@ -245,15 +244,10 @@ impl service::SystemBody for Job {
                     }
                 }
                 None => {}
-                Some(c) if c.obs.is_some() && !realtime && !link.has_room() => {
-                    // Lockstep: wait for the supervisor to take the records.
-                    held_since.get_or_insert_with(monotonic_ns);
-                    cycle = Some(c);
-                }
+                // Lockstep: wait for the supervisor to take the records.
+                Some(c) if c.obs.is_some() && !realtime && !link.has_room(c.k) => cycle = Some(c),
                 Some(c) if c.obs.is_some() => {
-                    if let Some(t) = held_since.take() {
-                        run_start_ns = run_start_ns.saturating_add(monotonic_ns().saturating_sub(t));
-                    }
+                    run_start_ns = run_start_ns.saturating_add(link.take_wait_ns(c.k));
                     let (obs, received_ns) = c.obs.expect("checked");
                     if obs.status != OBS_OK {
                         let why = match obs.state.check(NX) {

@@ -34,6 +34,8 @@ struct Books {
     summary_sent: bool,
     resent: u64,
     given_up: u64,
+    /// Lockstep: since when the group waits for room.
+    held_since: Option<u64>,
 }
 
 impl Books {
@@ -120,10 +122,27 @@ impl RecordLink {
         b.summary = Some(s);
     }
 
-    /// Whether a lockstep group may start another cycle: fewer than [`WINDOW`] records
-    /// wait for the supervisor.
-    pub fn has_room(&self) -> bool {
-        self.books.borrow().pending.len() < WINDOW
+    /// Whether a lockstep group may conclude `cycle` and start the next: fewer than
+    /// [`WINDOW`] records wait for the supervisor. The start of a wait is logged once.
+    pub fn has_room(&self, cycle: u64) -> bool {
+        let mut b = self.books.borrow_mut();
+        if b.pending.len() < WINDOW {
+            return true;
+        }
+        if b.held_since.is_none() {
+            tracing::warn!(cycle, "the supervisor is behind on the records: waiting");
+            b.held_since = Some(monotonic_ns());
+        }
+        false
+    }
+
+    /// How long the group waited for room since the last call (0 if it did not): time
+    /// that is not the run's, so its wall limit starts that much later.
+    pub fn take_wait_ns(&self, cycle: u64) -> u64 {
+        let Some(t) = self.books.borrow_mut().held_since.take() else { return 0 };
+        let waited = monotonic_ns().saturating_sub(t);
+        tracing::info!(cycle, waited_s = waited as f64 * 1e-9, "the records are taken: going on");
+        waited
     }
 
     /// Takes the supervisor's receipts, sends again what is due and, once nothing is
@@ -152,11 +171,6 @@ impl RecordLink {
             return Ok(0);
         }
         Ok(now + RESEND_NS)
-    }
-
-    /// Whether the summary has gone out.
-    pub fn summary_sent(&self) -> bool {
-        self.books.borrow().summary_sent
     }
 }
 

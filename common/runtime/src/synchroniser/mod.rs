@@ -40,8 +40,6 @@ impl service::SystemBody for Job {
         let mut sync = Sync::new(scenario, system, ports)?;
         let needed = [Module::Bridge, Module::Executor, Module::Replanner, Module::Optimiser];
         let mut cycle: Option<Cycle<NX, NU>> = None;
-        // Lockstep: since when the group waits for the supervisor to take the records.
-        let mut held_since: Option<u64> = None;
         let listeners =
             [observations.listener(), plan_sets.listener(), cand_in.listener(), health.listener(), link.listener()];
         ctx.serve(&listeners, || {
@@ -120,24 +118,9 @@ impl service::SystemBody for Job {
                             cycle = Some(sync.begin(offline)?);
                         }
                     }
-                    Some(c) if sync.ready(&c) && !sync.realtime() && !link.has_room() => {
-                        if held_since.is_none() {
-                            tracing::warn!(cycle = c.k, "the supervisor is behind on the records: waiting");
-                            held_since = Some(monotonic_ns());
-                        }
-                        cycle = Some(c);
-                    }
+                    Some(c) if sync.ready(&c) && !sync.realtime() && !link.has_room(c.k) => cycle = Some(c),
                     Some(c) if sync.ready(&c) => {
-                        if let Some(t) = held_since.take() {
-                            // Time spent waiting for the supervisor is not the run's.
-                            let waited = monotonic_ns().saturating_sub(t);
-                            sync.run_start_ns = sync.run_start_ns.saturating_add(waited);
-                            tracing::info!(
-                                cycle = c.k,
-                                waited_s = waited as f64 * 1e-9,
-                                "the records are taken: going on"
-                            );
-                        }
+                        sync.run_start_ns = sync.run_start_ns.saturating_add(link.take_wait_ns(c.k));
                         cycle = sync.conclude(c)?;
                     }
                     Some(c) => {
